@@ -1,0 +1,49 @@
+# Front door. `make demo` and `make test` work on a fresh Debian machine: both run the setup
+# script first (it installs nothing when all packages are present).
+BUILD ?= build
+JOBS ?= $(shell nproc)
+CMAKE_FLAGS ?=
+
+.PHONY: setup configure build test demo bench asan-test fuzz format clean
+
+setup:
+	@./scripts/setup.sh
+
+$(BUILD)/build.ninja: | setup
+	cmake -S . -B $(BUILD) -G Ninja $(CMAKE_FLAGS)
+
+configure: $(BUILD)/build.ninja
+
+build: setup configure
+	cmake --build $(BUILD) -j $(JOBS)
+
+test: build
+	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+
+demo: build
+	./scripts/demo.sh $(BUILD)
+
+bench: build
+	./scripts/bench.sh $(BUILD)
+
+# Unit tests under AddressSanitizer + UndefinedBehaviorSanitizer (integration tests too: they skip
+# themselves when the data directory is absent).
+asan-test: setup
+	cmake -S . -B $(BUILD)-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DMPDM_SANITIZE=ON \
+	  -DMPDM_BUILD_BENCHMARKS=OFF $(CMAKE_FLAGS)
+	cmake --build $(BUILD)-asan -j $(JOBS)
+	cd $(BUILD)-asan && ctest --output-on-failure -j $(JOBS) -LE slow
+
+# Bounded libFuzzer run of the NGSIM parser (FUZZ_SECONDS, default 60).
+FUZZ_SECONDS ?= 60
+fuzz: setup
+	CC=clang CXX=clang++ cmake -S . -B $(BUILD)-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DMPDM_BUILD_FUZZERS=ON -DMPDM_BUILD_BENCHMARKS=OFF
+	cmake --build $(BUILD)-fuzz --target ngsim_parser_fuzzer -j $(JOBS)
+	./scripts/fuzz.sh $(BUILD)-fuzz $(FUZZ_SECONDS)
+
+format:
+	git ls-files '*.cc' '*.h' | xargs clang-format -i
+
+clean:
+	rm -rf $(BUILD) $(BUILD)-asan $(BUILD)-fuzz

@@ -1,0 +1,4 @@
+#include "command.h"
+namespace mpdm::cli {
+void RegisterRecordingCommands(Registry&) {}
+}

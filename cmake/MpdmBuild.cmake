@@ -1,0 +1,51 @@
+# Shared build settings and helpers for every module.
+
+add_library(mpdm_warnings INTERFACE)
+target_compile_options(mpdm_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+                       -Wnon-virtual-dtor -Wcast-align -Woverloaded-virtual)
+if(MPDM_WERROR)
+  target_compile_options(mpdm_warnings INTERFACE -Werror)
+endif()
+
+if(MPDM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# mpdm_add_library(NAME SOURCES... DEPS...)
+#   One module = one library `mpdm_<name>` (alias mpdm::<name>) whose public headers live in
+#   <module>/include/mpdm/<name>/.
+function(mpdm_add_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(mpdm_${name} ${ARG_SOURCES})
+  add_library(mpdm::${name} ALIAS mpdm_${name})
+  target_include_directories(mpdm_${name} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+  target_link_libraries(mpdm_${name} PUBLIC ${ARG_DEPS} PRIVATE mpdm_warnings ${ARG_PRIVATE_DEPS})
+endfunction()
+
+# mpdm_add_test(NAME SOURCES... DEPS... [LABELS ...])
+#   A GoogleTest executable registered with ctest. Tests that read ../shared/data get
+#   MPDM_DATA_DIR in their environment.
+function(mpdm_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main mpdm_warnings)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "MPDM_DATA_DIR=${MPDM_DATA_DIR}" LABELS "${ARG_LABELS}")
+endfunction()
+
+# mpdm_add_benchmark(NAME SOURCES... DEPS...)
+function(mpdm_add_benchmark name)
+  if(NOT MPDM_BUILD_BENCHMARKS)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} benchmark::benchmark mpdm_warnings)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+endfunction()
+
+include(GoogleTest)

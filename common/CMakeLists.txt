@@ -1,0 +1,32 @@
+# common: geometry, lanes and NGSIM recordings. Depends on Eigen only.
+mpdm_add_library(common
+  SOURCES
+    src/error.cc
+    src/piecewise_linear.cc
+    src/polyline.cc
+    src/road.cc
+    src/ngsim_parser.cc
+    src/ngsim_writer.cc
+    src/smoothing.cc
+    src/lane_estimation.cc
+    src/recording.cc
+  DEPS Eigen3::Eigen)
+
+mpdm_add_test(common_geometry_test
+  SOURCES src/piecewise_linear_test.cc src/polyline_test.cc src/road_test.cc
+  DEPS mpdm::common)
+mpdm_add_test(common_ngsim_test SOURCES src/ngsim_parser_test.cc DEPS mpdm::common)
+mpdm_add_test(common_recording_test
+  SOURCES src/smoothing_test.cc src/recording_test.cc
+  DEPS mpdm::common)
+
+mpdm_add_benchmark(ngsim_benchmark SOURCES src/ngsim_benchmark.cc DEPS mpdm::common)
+
+if(MPDM_BUILD_FUZZERS)
+  add_executable(ngsim_parser_fuzzer src/ngsim_parser_fuzzer.cc)
+  target_compile_options(ngsim_parser_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(ngsim_parser_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(ngsim_parser_fuzzer PRIVATE mpdm::common)
+  # The library itself is instrumented for coverage too.
+  target_compile_options(mpdm_common PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+endif()

@@ -1,0 +1,23 @@
+#include "mpdm/common/error.h"
+
+namespace mpdm {
+
+namespace {
+std::string FormatFileError(const std::string& file, std::size_t line, const std::string& reason) {
+  std::string out = file;
+  if (line > 0) out += ":" + std::to_string(line);
+  return out + ": " + reason;
+}
+}  // namespace
+
+FileError::FileError(std::string file, std::size_t line, std::string reason)
+    : InputError(FormatFileError(file, line, reason)),
+      file_(std::move(file)),
+      line_(line),
+      reason_(std::move(reason)) {}
+
+void CheckArgument(bool ok, std::string_view name, std::string_view reason) {
+  if (!ok) throw std::invalid_argument(std::string(name) + ": " + std::string(reason));
+}
+
+}  // namespace mpdm
