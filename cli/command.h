@@ -19,9 +19,9 @@ class UsageError : public std::runtime_error {
 
 struct OptionSpec {
   std::string name;           // with dashes: "--json"
-  std::string value_name;     // "" for a flag without value, else e.g. "FILE"
-  std::string help;
-  std::string default_value;  // shown in --help; returned by Get when absent ("" = none)
+  std::string value_name{};     // "" for a flag without value, else e.g. "FILE"
+  std::string help{};
+  std::string default_value{};  // shown in --help; returned by Get when absent ("" = none)
   bool repeatable = false;    // may be given several times (GetAll)
 };
 
@@ -49,13 +49,13 @@ class ParsedArgs {
 
 struct CommandSpec {
   std::vector<std::string> path;  // {"recording", "info"}
-  std::string summary;            // one line, shown in the parent's --help
-  std::string description;        // paragraphs shown in this command's --help
-  std::string positional_name;    // e.g. "FILE..." ("" for none)
+  std::string summary{};          // one line, shown in the parent's --help
+  std::string description{};      // paragraphs shown in this command's --help
+  std::string positional_name{};  // e.g. "FILE..." ("" for none)
   int min_positional = 0;
   int max_positional = 0;         // -1: unbounded
-  std::vector<OptionSpec> options;
-  std::function<int(const ParsedArgs&)> run;
+  std::vector<OptionSpec> options{};
+  std::function<int(const ParsedArgs&)> run{};
 };
 
 class Registry {

@@ -17,7 +17,11 @@ FileError::FileError(std::string file, std::size_t line, std::string reason)
       reason_(std::move(reason)) {}
 
 void CheckArgument(bool ok, std::string_view name, std::string_view reason) {
-  if (!ok) throw std::invalid_argument(std::string(name) + ": " + std::string(reason));
+  if (!ok) ThrowInvalidArgument(name, reason);
+}
+
+void ThrowInvalidArgument(std::string_view name, std::string_view reason) {
+  throw std::invalid_argument(std::string(name) + ": " + std::string(reason));
 }
 
 }  // namespace mpdm

@@ -33,5 +33,13 @@ class FileError : public InputError {
 // Throws std::invalid_argument("NAME: REASON") unless `ok`. For checked preconditions on
 // parameters of public API (Drake's DRAKE_THROW_UNLESS, with the parameter named).
 void CheckArgument(bool ok, std::string_view name, std::string_view reason);
+[[noreturn]] void ThrowInvalidArgument(std::string_view name, std::string_view reason);
 
 }  // namespace mpdm
+
+// CheckArgument that builds its message only on failure: for checks on hot paths (constructors
+// of polylines and paths run thousands of times per planning cycle) whose reasons format numbers.
+#define MPDM_CHECK_ARGUMENT(ok, name, reason)                   \
+  do {                                                          \
+    if (!(ok)) ::mpdm::ThrowInvalidArgument((name), (reason)); \
+  } while (false)

@@ -6,6 +6,7 @@
 // to the LEFT of the direction of travel. Beyond the ends the first and last segments are
 // extended, so s < 0 and s > length() are valid.
 
+#include <cstdint>
 #include <vector>
 
 #include <Eigen/Core>
@@ -35,18 +36,38 @@ class Polyline {
   // spread over the adjacent half-segments; 0 on a straight line.
   double CurvatureAt(double s) const;
 
-  // Nearest point on the (extended) polyline. O(log n) when `s_hint` is within a few segments of
-  // the answer, O(n) otherwise.
+  // Nearest point on the (extended) polyline; ties go to the earlier segment. Both overloads give
+  // the same exact answer. O(log n) when `s_hint` is within a few segments of the answer (and
+  // typically also without a hint), O(n) at worst.
   FrenetPoint Project(const Eigen::Vector2d& p) const;
   FrenetPoint Project(const Eigen::Vector2d& p, double s_hint) const;
   Eigen::Vector2d ToCartesian(const FrenetPoint& f) const;
 
  private:
+  // A binary tree of bounding boxes over runs of segments. Project starts from the segments
+  // around the hint and then searches only the runs whose box is nearer than the best answer so
+  // far, so it returns the exact nearest point even when the hint is wrong (a road bending back on
+  // itself). Each box is aligned with its run's chord, which keeps it about as thin as the run's
+  // sagitta, so along a road almost every other run is pruned by one box test.
+  struct BoxNode {
+    Eigen::Vector2d origin, axis;        // the run's first point and unit chord direction
+    double min_u, max_u, min_v, max_v;   // extent along and across `axis`
+    std::uint32_t first, last;           // segments [first, last)
+    std::int32_t left = -1, right = -1;  // children; -1 for a leaf
+  };
+  struct Nearest;
+
   std::size_t SegmentAt(double s) const;
   FrenetPoint ProjectOnSegment(const Eigen::Vector2d& p, std::size_t i) const;
+  void Consider(const Eigen::Vector2d& p, std::size_t i, Nearest* best) const;
+  double BoxDistance2(const BoxNode& node, const Eigen::Vector2d& p) const;
+  void Search(std::int32_t node, double box_distance2, const Eigen::Vector2d& p,
+              Nearest* best) const;
+  std::int32_t BuildTree(std::size_t first, std::size_t last);
 
   std::vector<Eigen::Vector2d> points_;
-  std::vector<double> s_;  // cumulative arc length at each vertex
+  std::vector<double> s_;      // cumulative arc length at each vertex
+  std::vector<BoxNode> tree_;  // root at index 0
 };
 
 }  // namespace mpdm

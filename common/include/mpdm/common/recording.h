@@ -54,6 +54,9 @@ struct RecordingOptions {
   // A lane counts as entered only when the centre stays in it this long (frames); shorter visits
   // are measurement noise or in-lane weaving near the line and are not crossings.
   int min_lane_hold_frames = 10;
+  // ... and only once the centre is this far past the dividing line (hysteresis): a vehicle
+  // driving on a line is not changing lanes every time noise moves it across.
+  double lane_entry_margin_m = 0.3;
 };
 
 struct Recording {
@@ -78,7 +81,9 @@ std::vector<Recording> BuildRecordings(const NgsimTable& table,
 std::vector<Recording> LoadRecordings(const std::string& path,
                                       const RecordingOptions& options = {});
 
-// Crossings between lanes held for at least options.min_lane_hold_frames on both sides.
+// Lane changes: a lane is entered when the centre is lane_entry_margin_m past its dividing line
+// and stays entered for min_lane_hold_frames, having held the old lane as long. The crossing's
+// frame is the first frame of the centre's last passage over the dividing line before that.
 // Only crossings between main lanes when `main_only`.
 std::vector<LaneCrossing> FindLaneCrossings(const Recording& recording, bool main_only = true,
                                             const RecordingOptions& options = {});
