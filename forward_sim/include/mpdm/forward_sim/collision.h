@@ -1,0 +1,30 @@
+#pragma once
+// Collision and safety queries on a world: oriented-box overlap (separating axis test), the
+// colliding pairs of a scene, time-to-collision and gaps for rewards.
+
+#include <utility>
+#include <vector>
+
+#include "mpdm/forward_sim/world.h"
+
+namespace mpdm {
+
+struct OrientedBox {
+  double x = 0, y = 0;  // centre
+  double heading = 0;
+  double length = 0, width = 0;
+};
+
+OrientedBox BoxOf(const World::Vehicle& v);
+// True when the boxes intersect (touching counts). Exact for rectangles.
+bool Overlap(const OrientedBox& a, const OrientedBox& b);
+
+// Pairs (i < j) of colliding vehicles. Only vehicles sharing a lane (or astride into it) and
+// close along s are tested, so the cost is O(N log N), not O(N^2).
+std::vector<std::pair<int, int>> FindCollisions(const World& world);
+
+// Time until vehicle i reaches its leader in its own lane (and in the lane it reaches into)
+// at the current speeds: gap / closing speed; +infinity when not closing or no leader.
+double TimeToCollision(const World& world, std::size_t i);
+
+}  // namespace mpdm
