@@ -1,0 +1,33 @@
+#pragma once
+// MOBIL (Kesting, Treiber, Helbing 2007): "minimising overall braking induced by lane changes",
+// the lane-change decision of simulated drivers.
+
+namespace mpdm {
+
+struct MobilParams {
+  double politeness = 0.3;      // p: weight of the others' advantage
+  double threshold = 0.2;       // delta a_th, m/s^2
+  double bias_right = 0.1;      // delta a_bias, m/s^2: keep-right (European) or 0
+  double safe_braking = 4.0;    // b_safe, m/s^2: the new follower may not have to brake harder
+};
+
+void Validate(const MobilParams& p);
+
+// IDM accelerations (m/s^2) of the three vehicles MOBIL weighs, before and after the change.
+struct MobilAccelerations {
+  double self_now = 0, self_after = 0;
+  double new_follower_now = 0, new_follower_after = 0;  // 0, 0 when there is none
+  double old_follower_now = 0, old_follower_after = 0;
+};
+
+struct MobilResult {
+  bool safe = false;       // new_follower_after >= -safe_braking and self_after >= -safe_braking
+  double incentive = 0;    // left side of the incentive criterion minus the threshold (and bias)
+  bool change() const { return safe && incentive > 0; }
+};
+
+// Incentive: self_after - self_now + p [(new_after - new_now) + (old_after - old_now)]
+//            > threshold (+ bias_right for a change to the left, - bias_right to the right).
+MobilResult EvaluateMobil(const MobilParams& p, const MobilAccelerations& acc, bool to_left);
+
+}  // namespace mpdm

@@ -1,0 +1,75 @@
+#include "mpdm/policies/idm.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <string_view>
+
+#include "mpdm/common/error.h"
+
+namespace mpdm {
+
+namespace {
+
+// The overlap response treats the gap as this many metres (see idm.h).
+constexpr double kOverlapGap = 0.1;
+constexpr double kOverlapBrakingBound = 9.0;  // in units of b
+
+std::string Num(double v) {
+  std::ostringstream out;
+  out << v;
+  return out.str();
+}
+
+// The reason is formatted only on failure: validation runs on every lane change path planned.
+void CheckPositive(double value, std::string_view name) {
+  if (std::isfinite(value) && value > 0.0) return;
+  MPDM_CHECK_ARGUMENT(false, name, "must be positive and finite, got " + Num(value));
+}
+
+// (v/v0)^delta runs for every vehicle in every rollout step; std::pow costs several times a
+// couple of multiplications, and delta = 4 is what practically everyone uses.
+double RatioPower(double ratio, double delta) {
+  if (delta == 4.0) {
+    const double r2 = ratio * ratio;
+    return r2 * r2;
+  }
+  if (delta == 2.0) return ratio * ratio;
+  if (delta == 1.0) return ratio;
+  return std::pow(ratio, delta);
+}
+
+}  // namespace
+
+void Validate(const IdmParams& p) {
+  CheckPositive(p.v0, "v0");
+  CheckPositive(p.T, "T");
+  CheckPositive(p.s0, "s0");
+  CheckPositive(p.a, "a");
+  CheckPositive(p.b, "b");
+  CheckPositive(p.delta, "delta");
+}
+
+double IdmAcceleration(const IdmParams& p, double v, double gap, double v_lead) {
+  const double free_term = 1.0 - RatioPower(v / p.v0, p.delta);
+  if (gap == std::numeric_limits<double>::infinity()) return p.a * free_term;
+  const double dv = v - v_lead;
+  const double s_star = p.s0 + std::max(0.0, v * p.T + v * dv / (2.0 * std::sqrt(p.a * p.b)));
+  if (gap <= 0.0) {
+    const double ratio = s_star / kOverlapGap;
+    return std::max(-kOverlapBrakingBound * p.b, -p.b * ratio * ratio);
+  }
+  const double ratio = s_star / gap;
+  return p.a * (free_term - ratio * ratio);
+}
+
+double IdmEquilibriumGap(const IdmParams& p, double v) {
+  if (!(std::isfinite(v) && v >= 0.0 && v < p.v0)) {
+    MPDM_CHECK_ARGUMENT(false, "v", "must lie in [0, v0 = " + Num(p.v0) + ") m/s, got " + Num(v));
+  }
+  return (p.s0 + v * p.T) / std::sqrt(1.0 - RatioPower(v / p.v0, p.delta));
+}
+
+}  // namespace mpdm
