@@ -7,3 +7,10 @@ mpdm_add_test(recording_integration_test
   SOURCES recording_integration_test.cc
   DEPS mpdm::common mpdm_test_support
   LABELS integration)
+
+if(TARGET mpdm_prediction)
+  mpdm_add_test(dataset_integration_test
+    SOURCES dataset_integration_test.cc
+    DEPS mpdm::prediction mpdm_test_support
+    LABELS integration)
+endif()

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "mpdm/common/ngsim.h"
+#include "mpdm/common/recording.h"
 
 namespace mpdm {
 namespace {
@@ -198,6 +199,20 @@ void BM_ReadNgsimFile(benchmark::State& state) {
   ReportRows(state, PortalCsv().size(), rows);
 }
 
+// The whole load a user waits for: parse, SI conversion, smoothing of every track, lane
+// estimation and lane assignment (mpdm::LoadRecordings).
+void BM_LoadRecordings(benchmark::State& state) {
+  const std::string& path = CsvFile();
+  std::size_t tracks = 0;
+  for (auto _ : state) {
+    std::vector<Recording> recs = LoadRecordings(path);
+    tracks = recs.front().tracks.size();
+    benchmark::DoNotOptimize(recs.data());
+  }
+  state.counters["tracks"] = static_cast<double>(tracks);
+  ReportRows(state, PortalCsv().size(), Table().rows.size());
+}
+
 // Counts and discards what is written: the writer's own cost, without a growing string.
 class CountingBuffer : public std::streambuf {
  public:
@@ -242,6 +257,7 @@ BENCHMARK(BM_ParsePortalCsv)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_ParsePortalCsvShuffled)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_ParseTxt)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_ReadNgsimFile)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_LoadRecordings)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_WriteNgsimCsv)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_WriteNgsimCsvFile)->Unit(benchmark::kMillisecond);
 
