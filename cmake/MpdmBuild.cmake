@@ -7,6 +7,24 @@ if(MPDM_WERROR)
   target_compile_options(mpdm_warnings INTERFACE -Werror)
 endif()
 
+# Instruction set for every target (one setting for all: Eigen's alignment must agree between
+# files). x86-64-v3 (AVX2 + FMA) halves VBIN's inference time; it is the default where the build
+# machine runs it, so the binaries run where they are built. -DMPDM_ARCH= (empty) for portable
+# SSE2 builds.
+if(NOT DEFINED MPDM_ARCH AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  include(CheckCXXSourceRuns)
+  check_cxx_source_runs("int main() { return __builtin_cpu_supports(\"avx2\") && __builtin_cpu_supports(\"fma\") ? 0 : 1; }"
+                        MPDM_HOST_HAS_AVX2)
+  if(MPDM_HOST_HAS_AVX2)
+    set(MPDM_ARCH "x86-64-v3" CACHE STRING "-march for all targets (empty: compiler default)")
+  else()
+    set(MPDM_ARCH "" CACHE STRING "-march for all targets (empty: compiler default)")
+  endif()
+endif()
+if(MPDM_ARCH)
+  add_compile_options(-march=${MPDM_ARCH})
+endif()
+
 if(MPDM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined)

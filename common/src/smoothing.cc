@@ -1,6 +1,7 @@
 #include "mpdm/common/smoothing.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include <Eigen/Dense>
@@ -12,20 +13,28 @@ namespace {
 
 // Least-squares polynomial of degree `degree` (<= 2) through samples[begin, end) in the local
 // variable u = (j - at) * dt; returns value, first and second derivative at u = 0.
-Eigen::Vector3d FitAt(std::span<const double> samples, std::size_t begin, std::size_t end,
-                      std::size_t at, double dt, int degree) {
-  const int m = degree + 1;
-  Eigen::Matrix3d normal = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+std::array<double, 3> FitAt(std::span<const double> samples, std::size_t begin, std::size_t end,
+                            std::size_t at, double dt, int degree) {
+  // Power sums of u and u^k y give the normal equations of the monomial basis 1, u, u^2.
+  std::array<double, 5> su{};
+  std::array<double, 3> suy{};
   for (std::size_t j = begin; j < end; ++j) {
     const double u = (static_cast<double>(j) - static_cast<double>(at)) * dt;
-    const Eigen::Vector3d basis(1.0, u, u * u);
-    normal.topLeftCorner(m, m) += basis.head(m) * basis.head(m).transpose();
-    rhs.head(m) += basis.head(m) * samples[j];
+    double p = 1.0;
+    for (int k = 0; k < 5; ++k, p *= u) {
+      su[static_cast<std::size_t>(k)] += p;
+      if (k < 3) suy[static_cast<std::size_t>(k)] += p * samples[j];
+    }
   }
-  Eigen::Vector3d coeff = Eigen::Vector3d::Zero();
-  coeff.head(m) = normal.topLeftCorner(m, m).ldlt().solve(rhs.head(m));
-  return {coeff[0], coeff[1], 2.0 * coeff[2]};
+  const int m = degree + 1;
+  Eigen::MatrixXd normal(m, m);
+  Eigen::VectorXd rhs(m);
+  for (int r = 0; r < m; ++r) {
+    rhs(r) = suy[static_cast<std::size_t>(r)];
+    for (int c = 0; c < m; ++c) normal(r, c) = su[static_cast<std::size_t>(r + c)];
+  }
+  const Eigen::VectorXd coeff = normal.ldlt().solve(rhs);
+  return {coeff(0), m > 1 ? coeff(1) : 0.0, m > 2 ? 2.0 * coeff(2) : 0.0};
 }
 
 }  // namespace
@@ -44,7 +53,7 @@ SmoothedSignal SmoothSavitzkyGolay(std::span<const double> samples, double dt, i
   if (n < window) {
     const int degree = static_cast<int>(std::min<std::size_t>(2, n - 1));
     for (std::size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3d f = FitAt(samples, 0, n, i, dt, degree);
+      const std::array<double, 3> f = FitAt(samples, 0, n, i, dt, degree);
       out.value[i] = f[0];
       out.rate[i] = f[1];
       out.rate2[i] = f[2];
@@ -86,7 +95,7 @@ SmoothedSignal SmoothSavitzkyGolay(std::span<const double> samples, double dt, i
   for (std::size_t i = 0; i < static_cast<std::size_t>(h); ++i) {
     for (const std::size_t at : {i, n - 1 - i}) {
       const std::size_t begin = at < static_cast<std::size_t>(h) ? 0 : n - window;
-      const Eigen::Vector3d f = FitAt(samples, begin, begin + window, at, dt, 2);
+      const std::array<double, 3> f = FitAt(samples, begin, begin + window, at, dt, 2);
       out.value[at] = f[0];
       out.rate[at] = f[1];
       out.rate2[at] = f[2];
