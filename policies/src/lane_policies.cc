@@ -153,8 +153,9 @@ std::optional<int> Adjacent(const Road& road, int lane, double s, LateralIntent 
   return direction == LateralIntent::kLeft ? road.LeftOf(lane, s) : road.RightOf(lane, s);
 }
 
-// Gap acceptance in `target` at the vehicle's s: no overlap, and neither the vehicle behind its
-// new leader nor the new follower behind it would brake harder than safe_braking.
+// Gap acceptance in `target` at the vehicle's s: no overlap, bumper gaps of at least
+// min_lead_gap / min_lag_gap, and neither the vehicle behind its new leader nor the new follower
+// behind it would brake harder than safe_braking.
 bool GapAcceptable(const World& world, std::size_t self, int target, const IdmParams& idm,
                    const PolicyParams& params) {
   const World::Vehicle& v = world.vehicle(self);
@@ -163,6 +164,11 @@ bool GapAcceptable(const World& world, std::size_t self, int target, const IdmPa
   const Neighbor leader = world.LeaderAt(target, v.pose.s, half_length, exclude);
   const Neighbor follower = world.FollowerAt(target, v.pose.s, half_length, exclude);
   if ((leader.exists() && leader.gap < 0.0) || (follower.exists() && follower.gap < 0.0)) {
+    return false;
+  }
+  // Human gap acceptance: the driver's own minimum lead and lag gaps.
+  if ((leader.exists() && leader.gap < params.min_lead_gap) ||
+      (follower.exists() && follower.gap < params.min_lag_gap)) {
     return false;
   }
   if (leader.exists() &&

@@ -263,6 +263,35 @@ TEST(LaneChangePolicyTest, WaitsForACarAlongsideToPass) {
   EXPECT_EQ(sim.world().vehicle(0).pose.lane_id, 2);
 }
 
+TEST(LaneChangePolicyTest, WaitsUntilTheGapIsAsLongAsTheDriverWants) {
+  // A car in the target lane 2 m/s faster, its rear 1.5 m ahead of our front: IDM braking alone
+  // would accept the gap; a driver wanting a 10 m lead gap starts only once it has opened, which
+  // takes (10 - 1.5) / 2 = 4.25 s.
+  const Road road = StraightRoad();
+  PolicyParams params = WithDesiredSpeed(20.0);
+  params.min_lead_gap = 10.0;
+  std::vector<std::unique_ptr<Driver>> drivers;
+  drivers.push_back(
+      std::make_unique<LaneChangePolicy>(params, LateralIntent::kLeft, SpeedVariant::kKeep));
+  drivers.push_back(std::make_unique<LaneKeepPolicy>(WithDesiredSpeed(22.0), SpeedVariant::kKeep));
+  const double front_to_rear = 1.5 + 4.5;  // centre distance for a 1.5 m bumper gap
+  Simulator sim(
+      World(&road, {Car(1, road, 3, 500.0, 20.0), Car(2, road, 2, 500.0 + front_to_rear, 22.0)}),
+      std::move(drivers));
+  LaneChangePolicy& policy = AsLaneChange(sim, 0);
+  int start_step = -1;
+  for (int step = 0; step < 100 && start_step < 0; ++step) {
+    sim.Step();
+    if (policy.phase() != LaneChangePhase::kWaiting) start_step = step;
+  }
+  ASSERT_GT(start_step, 0) << "never started";
+  const World& w = sim.world();
+  const double gap = w.vehicle(1).pose.s - w.vehicle(0).pose.s - 4.5;
+  EXPECT_GE(gap, 10.0);
+  EXPECT_LT(gap, 10.5);
+  EXPECT_NEAR(start_step * 0.1, 4.25, 0.3);
+}
+
 TEST(LaneChangePolicyTest, AbortsBackToTheOriginLaneWhenTheTargetGapCloses) {
   const Road road = StraightRoad();
   std::vector<std::unique_ptr<Driver>> drivers;
