@@ -1,0 +1,336 @@
+#include "mpdm/traffic/validation.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <sstream>
+#include <tuple>
+
+#include "mpdm/common/error.h"
+#include "mpdm/common/units.h"
+
+namespace mpdm {
+namespace {
+
+std::vector<double> SortedFinite(std::span<const double> x) {
+  std::vector<double> v;
+  v.reserve(x.size());
+  for (double e : x) {
+    if (std::isfinite(e)) v.push_back(e);
+  }
+  std::sort(v.begin(), v.end());
+  return v;
+}
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+std::string Fmt(double v, int decimals = 2) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), "%.*f", decimals, v);
+  return buffer;
+}
+
+std::string PValue(double p) {
+  if (p < 1e-4) return "<1e-4";
+  return Fmt(p, 4);
+}
+
+// (location index, vehicle, frame) of a table row.
+using RowKey = std::tuple<std::int32_t, std::int64_t, std::int64_t>;
+
+// Bumper positions of a track at a frame.
+struct Bumpers {
+  double front = 0, rear = 0;
+};
+
+Bumpers BumpersAt(const Track& t, const TrackPoint& p) {
+  return {p.x + 0.5 * t.length, p.x - 0.5 * t.length};
+}
+
+}  // namespace
+
+double KolmogorovTail(double lambda) {
+  if (!(lambda > 0)) return 1.0;
+  if (lambda < 1.18) {
+    // The Jacobi-theta form converges fast for small lambda, where the alternating series
+    // does not: 1 - Q = sqrt(2 pi) / lambda sum_k exp(-(2k - 1)^2 pi^2 / (8 lambda^2)).
+    const double y = std::exp(-std::numbers::pi * std::numbers::pi / (8 * lambda * lambda));
+    const double y8 = std::pow(y, 8);
+    const double cdf = std::sqrt(2 * std::numbers::pi) / lambda *
+                       (y + std::pow(y, 9) + std::pow(y, 25) + std::pow(y8, 6) * y);
+    return std::clamp(1.0 - cdf, 0.0, 1.0);
+  }
+  double sum = 0, sign = 1;
+  for (int k = 1; k <= 100; ++k) {
+    const double term = sign * std::exp(-2.0 * k * k * lambda * lambda);
+    sum += term;
+    if (std::fabs(term) < 1e-16) break;
+    sign = -sign;
+  }
+  return std::clamp(2.0 * sum, 0.0, 1.0);
+}
+
+KsResult KolmogorovSmirnov(std::span<const double> a, std::span<const double> b) {
+  const std::vector<double> x = SortedFinite(a);
+  const std::vector<double> y = SortedFinite(b);
+  KsResult r;
+  r.n_a = x.size();
+  r.n_b = y.size();
+  if (x.empty() || y.empty()) return r;
+  const double na = static_cast<double>(x.size());
+  const double nb = static_cast<double>(y.size());
+  std::size_t i = 0, j = 0;
+  while (i < x.size() && j < y.size()) {
+    // Step past every copy of the smaller value on both sides so ties count once.
+    const double v = std::min(x[i], y[j]);
+    while (i < x.size() && x[i] == v) ++i;
+    while (j < y.size() && y[j] == v) ++j;
+    r.d = std::max(r.d, std::fabs(static_cast<double>(i) / na - static_cast<double>(j) / nb));
+  }
+  const double ne = na * nb / (na + nb);
+  const double sq = std::sqrt(ne);
+  r.p_value = KolmogorovTail((sq + 0.12 + 0.11 / sq) * r.d);
+  return r;
+}
+
+Histogram CompareHistogram(std::span<const double> a, std::span<const double> b, int bins) {
+  CheckArgument(bins >= 1, "bins", "must be at least 1");
+  const std::vector<double> x = SortedFinite(a);
+  const std::vector<double> y = SortedFinite(b);
+  std::vector<double> pooled = x;
+  pooled.insert(pooled.end(), y.begin(), y.end());
+  std::sort(pooled.begin(), pooled.end());
+  Histogram h;
+  double lo = SortedQuantile(pooled, 0.01);
+  double hi = SortedQuantile(pooled, 0.99);
+  if (!(hi > lo)) hi = lo + 1.0;
+  for (int k = 0; k <= bins; ++k) h.edges.push_back(lo + (hi - lo) * k / bins);
+  const auto fill = [&](const std::vector<double>& v) {
+    std::vector<double> f(static_cast<std::size_t>(bins), 0.0);
+    for (double e : v) {
+      const int k =
+          std::clamp(static_cast<int>(std::floor((e - lo) / (hi - lo) * bins)), 0, bins - 1);
+      f[static_cast<std::size_t>(k)] += 1.0;
+    }
+    if (!v.empty()) {
+      for (double& c : f) c /= static_cast<double>(v.size());
+    }
+    return f;
+  };
+  h.fraction_a = fill(x);
+  h.fraction_b = fill(y);
+  return h;
+}
+
+std::string HistogramMarkdown(const Histogram& h, const std::string& unit,
+                              const std::string& label_a, const std::string& label_b) {
+  std::ostringstream md;
+  md << "| " << unit << " | " << label_a << " % | " << label_b << " % |\n|---|---|---|\n";
+  const std::size_t bins = h.fraction_a.size();
+  for (std::size_t k = 0; k < bins; ++k) {
+    // The end bins also hold the values beyond the edges.
+    std::string label = Fmt(h.edges[k]) + ".." + Fmt(h.edges[k + 1]);
+    if (bins == 1) {
+      label = "all";
+    } else if (k == 0) {
+      label = "< " + Fmt(h.edges[1]);
+    } else if (k + 1 == bins) {
+      label = ">= " + Fmt(h.edges[k]);
+    }
+    md << "| " << label << " | " << Fmt(100 * h.fraction_a[k], 1) << " | "
+       << Fmt(100 * h.fraction_b[k], 1) << " |\n";
+  }
+  return md.str();
+}
+
+TrafficSamples TrafficSamplesFromTable(const NgsimTable& table,
+                                       const GeneratedSampleOptions& options) {
+  TrafficSamples out;
+  out.description = table.source;
+  const bool has_speed = table.Has(NgsimColumn::kVelocity);
+
+  std::map<RowKey, std::size_t> row_of;
+  for (std::size_t i = 0; i < table.rows.size(); ++i) {
+    const NgsimRow& r = table.rows[i];
+    row_of.emplace(RowKey{r.location, r.vehicle_id, r.frame_id}, i);
+  }
+
+  // Speeds and time headways from the table itself.
+  for (const NgsimRow& r : table.rows) {
+    if (has_speed) out.speed_mps.push_back(r.velocity * kFeetToMeters);
+    if (table.Has(NgsimColumn::kTimeHeadway)) {
+      if (r.time_headway > 0 && r.time_headway < 9999) out.time_headway_s.push_back(r.time_headway);
+    } else if (table.Has(NgsimColumn::kSpaceHeadway) && has_speed) {
+      if (r.space_headway > 0 && r.velocity > 0) {
+        out.time_headway_s.push_back(r.space_headway / r.velocity);
+      }
+    } else if (table.Has(NgsimColumn::kPreceding) && has_speed && r.preceding != 0 &&
+               r.velocity > 0) {
+      const auto it = row_of.find({r.location, r.preceding, r.frame_id});
+      if (it != row_of.end()) {
+        out.time_headway_s.push_back((table.rows[it->second].local_y - r.local_y) / r.velocity);
+      }
+    }
+  }
+
+  const bool neighbours_from_table = table.Has(NgsimColumn::kPreceding) &&
+                                     table.Has(NgsimColumn::kFollowing) &&
+                                     table.Has(NgsimColumn::kLaneId);
+  const double dt = kNgsimFrameSeconds;
+  const auto lookback = static_cast<std::int32_t>(std::lround(options.max_action_lookback_s / dt));
+  const auto settle = static_cast<std::int32_t>(std::lround(3.0 / dt));
+
+  for (const Recording& rec : BuildRecordings(table, options.recording)) {
+    std::int32_t location = 0;
+    for (std::size_t i = 0; i < table.locations.size(); ++i) {
+      if (Lower(table.locations[i]) == rec.location) location = static_cast<std::int32_t>(i);
+    }
+    std::map<std::int64_t, std::vector<std::size_t>> tracks_of;
+    for (std::size_t i = 0; i < rec.tracks.size(); ++i) {
+      const Track& t = rec.tracks[i];
+      tracks_of[t.vehicle_id].push_back(i);
+      out.vehicle_km += std::fabs(t.points.back().x - t.points.front().x) / 1000.0;
+      if (!has_speed) {
+        for (const TrackPoint& p : t.points) out.speed_mps.push_back(p.vx);
+      }
+    }
+    const auto point_of = [&](std::int64_t vehicle, std::int32_t frame,
+                              const Track** track) -> const TrackPoint* {
+      const auto it = tracks_of.find(vehicle);
+      if (it == tracks_of.end()) return nullptr;
+      for (std::size_t ti : it->second) {
+        if (const TrackPoint* p = rec.tracks[ti].At(frame)) {
+          *track = &rec.tracks[ti];
+          return p;
+        }
+      }
+      return nullptr;
+    };
+
+    const std::vector<LaneCrossing> crossings =
+        FindLaneCrossings(rec, /*main_only=*/true, options.recording);
+    out.lane_changes += crossings.size();
+    for (const LaneChangeObservation& o : AnalyseLaneChanges(rec, crossings, options.lane_change)) {
+      if (!o.accepted) continue;
+      out.lane_change_duration_s.push_back(o.fit.DurationS());
+      out.lateral_speed_at_crossing_mps.push_back(o.lateral_speed_at_crossing_mps);
+    }
+
+    for (const LaneCrossing& c : crossings) {
+      const Track& ego = rec.tracks[c.track];
+      const double towards = c.left() ? 1.0 : -1.0;  // y points left
+      std::int32_t start = c.frame;
+      while (start > ego.first_frame() && c.frame - (start - 1) <= lookback &&
+             towards * ego.At(start - 1)->vy > options.action_lateral_speed_mps) {
+        --start;
+      }
+      const TrackPoint* ego_p = ego.At(start);
+
+      const Track* lead_track = nullptr;
+      const Track* lag_track = nullptr;
+      const TrackPoint* lead_p = nullptr;
+      const TrackPoint* lag_p = nullptr;
+      if (neighbours_from_table) {
+        // The vehicle's own leader and follower once it is in the target lane.
+        for (std::int32_t f = c.frame; f <= std::min(ego.last_frame(), c.frame + settle); ++f) {
+          const auto it = row_of.find({location, ego.vehicle_id, f});
+          if (it == row_of.end() || table.rows[it->second].lane_id != c.to_lane) continue;
+          const NgsimRow& r = table.rows[it->second];
+          if (r.preceding != 0) lead_p = point_of(r.preceding, start, &lead_track);
+          if (r.following != 0) lag_p = point_of(r.following, start, &lag_track);
+          break;
+        }
+      } else {
+        double best_ahead = 1e300, best_behind = 1e300;
+        for (const Track& t : rec.tracks) {
+          if (&t == &ego) continue;
+          const TrackPoint* p = t.At(start);
+          if (p == nullptr || p->lane_id != c.to_lane) continue;
+          const double d = p->x - ego_p->x;
+          if (d >= 0 && d < best_ahead) {
+            best_ahead = d;
+            lead_p = p;
+            lead_track = &t;
+          } else if (d < 0 && -d < best_behind) {
+            best_behind = -d;
+            lag_p = p;
+            lag_track = &t;
+          }
+        }
+      }
+      if (lead_p == nullptr || lag_p == nullptr) continue;
+      const Bumpers e = BumpersAt(ego, *ego_p);
+      out.accepted_lead_gap_m.push_back(BumpersAt(*lead_track, *lead_p).rear - e.front);
+      out.accepted_lag_gap_m.push_back(e.rear - BumpersAt(*lag_track, *lag_p).front);
+    }
+  }
+  return out;
+}
+
+ValidationResult Validate(const TrafficSamples& real, const TrafficSamples& generated) {
+  ValidationResult v;
+  v.real_description = real.description;
+  v.generated_description = generated.description;
+  const auto add = [&](const char* name, const char* unit, const std::vector<double>& a,
+                       const std::vector<double>& b) {
+    ComparedStatistic s;
+    s.name = name;
+    s.unit = unit;
+    s.real = Summarise(a);
+    s.generated = Summarise(b);
+    s.ks = KolmogorovSmirnov(a, b);
+    s.histogram = CompareHistogram(a, b, 10);
+    v.statistics.push_back(std::move(s));
+  };
+  add("speed", "m/s", real.speed_mps, generated.speed_mps);
+  add("time headway", "s", real.time_headway_s, generated.time_headway_s);
+  add("lane-change duration (5-95 %)", "s", real.lane_change_duration_s,
+      generated.lane_change_duration_s);
+  add("lateral speed at the crossing", "m/s", real.lateral_speed_at_crossing_mps,
+      generated.lateral_speed_at_crossing_mps);
+  add("accepted lead gap", "m", real.accepted_lead_gap_m, generated.accepted_lead_gap_m);
+  add("accepted lag gap", "m", real.accepted_lag_gap_m, generated.accepted_lag_gap_m);
+  v.real_lane_changes = real.lane_changes;
+  v.generated_lane_changes = generated.lane_changes;
+  v.real_vehicle_km = real.vehicle_km;
+  v.generated_vehicle_km = generated.vehicle_km;
+  v.real_lane_changes_per_vehicle_km = real.LaneChangesPerVehicleKm();
+  v.generated_lane_changes_per_vehicle_km = generated.LaneChangesPerVehicleKm();
+  return v;
+}
+
+std::string ValidationMarkdown(const ValidationResult& result) {
+  std::ostringstream md;
+  md << "## Validation\n\n"
+     << "Real: " << result.real_description << ". Generated: " << result.generated_description
+     << ". The same extraction on both sides (`mpdm::TrafficSamplesFromTable` for generated "
+        "traffic). KS D is the two-sample Kolmogorov-Smirnov distance (0 identical, 1 disjoint); "
+        "its p-value assumes independent samples, which consecutive frames of one vehicle are "
+        "not, so read D, not p, for the per-frame quantities.\n\n"
+     << "| statistic | n real | n generated | median real | median generated | p10-p90 real | "
+        "p10-p90 generated | KS D | p |\n|---|---|---|---|---|---|---|---|---|\n";
+  for (const ComparedStatistic& s : result.statistics) {
+    md << "| " << s.name << " (" << s.unit << ") | " << s.real.n << " | " << s.generated.n << " | "
+       << Fmt(s.real.median) << " | " << Fmt(s.generated.median) << " | " << Fmt(s.real.p10) << "-"
+       << Fmt(s.real.p90) << " | " << Fmt(s.generated.p10) << "-" << Fmt(s.generated.p90) << " | "
+       << Fmt(s.ks.d, 3) << " | " << PValue(s.ks.p_value) << " |\n";
+  }
+  md << "| lane changes per vehicle-km | " << result.real_lane_changes << " in "
+     << Fmt(result.real_vehicle_km, 1) << " veh-km | " << result.generated_lane_changes << " in "
+     << Fmt(result.generated_vehicle_km, 1) << " veh-km | "
+     << Fmt(result.real_lane_changes_per_vehicle_km) << " | "
+     << Fmt(result.generated_lane_changes_per_vehicle_km) << " | | | | |\n\n";
+  for (const ComparedStatistic& s : result.statistics) {
+    if (s.real.n == 0 || s.generated.n == 0) continue;
+    md << "### " << s.name << "\n\n"
+       << HistogramMarkdown(s.histogram, s.unit, "real", "generated") << "\n";
+  }
+  return md.str();
+}
+
+}  // namespace mpdm
