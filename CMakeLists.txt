@@ -22,6 +22,7 @@ include(MpdmBuild)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(OmplLib REQUIRED)
 find_package(GTest REQUIRED)
 if(MPDM_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
@@ -30,8 +31,18 @@ enable_testing()
 
 # Modules in dependency order: each may use only those listed above it.
 #   common       geometry, lanes, NGSIM recordings (data in)
-#   (later)      forward_sim, policies, prediction, planner, msgs
+#   forward_sim  closed-loop stepping of vehicles on lanes, collisions, TTC
+#   policies     drivers: IDM, pure pursuit, lane changes (OMPL), MOBIL
+#   traffic      calibrated traffic generator (scenarios, human drivers), calibration (Ceres)
+#   prediction   behaviour dataset, VBIN and baselines, training and evaluation
+#   (later)      planner, msgs
 #   cli          the `mpdm` command-line tool (top of the flow)
 add_subdirectory(common)
+add_subdirectory(forward_sim)
+add_subdirectory(policies)
+add_subdirectory(traffic)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/prediction/CMakeLists.txt)
+  add_subdirectory(prediction)
+endif()
 add_subdirectory(cli)
 add_subdirectory(tests)

@@ -14,3 +14,8 @@ if(TARGET mpdm_prediction)
     DEPS mpdm::prediction mpdm_test_support
     LABELS integration)
 endif()
+
+mpdm_add_test(calibration_integration_test
+  SOURCES calibration_integration_test.cc
+  DEPS mpdm::traffic mpdm_test_support
+  LABELS integration)

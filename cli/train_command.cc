@@ -1,0 +1,256 @@
+// `mpdm train` and `mpdm eval`: behaviour models on recordings, per the evaluation protocol.
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+
+#include <nlohmann/json.hpp>
+
+#include "command.h"
+#include "mpdm/prediction/safetensors.h"
+#include "mpdm/prediction/training.h"
+#include "progress.h"
+
+namespace mpdm::cli {
+namespace {
+
+std::string Join(const std::vector<std::string>& v) {
+  std::string out;
+  for (const std::string& s : v) out += (out.empty() ? "" : " ") + s;
+  return out;
+}
+
+int RunTrain(const ParsedArgs& args) {
+  TrainOptions options;
+  options.kind = args.Get("--model");
+  options.max_epochs = static_cast<int>(args.GetInt("--epochs"));
+  options.batch_size = static_cast<int>(args.GetInt("--batch-size"));
+  options.learning_rate = args.GetDouble("--lr");
+  options.seed = static_cast<std::uint64_t>(args.GetInt("--seed"));
+  options.threads = static_cast<int>(args.GetInt("--threads"));
+  options.sample_stride = static_cast<int>(args.GetInt("--stride"));
+  options.patience = static_cast<int>(args.GetInt("--patience"));
+  options.class_weights = args.Has("--class-weights");
+  options.checkpoint = args.Has("--checkpoint") ? args.Get("--checkpoint") : "";
+  const std::string out = args.Get("--out");
+  options.curves_csv = args.Has("--curves") ? args.Get("--curves") : out + ".curves.csv";
+  const std::vector<std::string> data = args.GetAll("--data");
+  if (data.empty()) throw UsageError("missing --data RECORDING");
+
+  const DatasetOptions dataset_options;
+  const BehaviorDataset ds = LoadDataset(data, dataset_options, args.Get("--cache"), stderr);
+  std::unique_ptr<Progress> bar;
+  int shown_epoch = 0;
+  const TrainResult r = TrainBehaviorModel(
+      ds, options, [&](int epoch, int step, int steps, double loss, double rate) {
+        if (epoch != shown_epoch) {
+          if (bar) bar->Finish();
+          bar = std::make_unique<Progress>("epoch " + std::to_string(epoch), steps, "steps");
+          shown_epoch = epoch;
+        }
+        char note[96];
+        std::snprintf(note, sizeof note, "loss %.4f, %.0f samples/s", loss, rate);
+        bar->Update(step, note);
+      });
+  if (bar) bar->Finish();
+  for (const EpochStats& e : r.curve) {
+    std::fprintf(stderr, "epoch %2d  train loss %.4f  validation NLL %.4f  %.0f samples/s\n",
+                 e.epoch, e.train_loss, e.validation_nll, e.samples_per_second);
+  }
+  std::map<std::string, std::string> meta;
+  meta["training_data"] = Sha256Hex(DatasetCacheKey(data, dataset_options));
+  meta["training_files"] = Join(data);
+  meta["command"] = "mpdm train --model " + options.kind + " --data " + Join(data) + " --epochs " +
+                    std::to_string(options.max_epochs) + " --batch-size " +
+                    std::to_string(options.batch_size) + " --lr " + args.Get("--lr") + " --seed " +
+                    std::to_string(options.seed) + " --stride " +
+                    std::to_string(options.sample_stride) +
+                    (options.class_weights ? " --class-weights" : "") + " --out " + out;
+  meta["best_epoch"] = std::to_string(r.best_epoch);
+  meta["train_samples"] = std::to_string(r.train_samples);
+  SaveBehaviorModel(out, r.model, meta);
+  std::fprintf(stderr,
+               "wrote %s: %s, best epoch %d (validation NLL %.4f), temperature %.3f, %.0f s\n",
+               out.c_str(), options.kind.c_str(), r.best_epoch, r.best_validation_nll,
+               r.model.temperature, r.wall_seconds);
+  return 0;
+}
+
+nlohmann::json ScoresJson(const ClassScores& c) {
+  return {
+      {"precision", c.precision},    {"recall", c.recall}, {"f1", c.f1}, {"tp", c.tp}, {"fp", c.fp},
+      {"critical_fn", c.critical_fn}};
+}
+
+nlohmann::json MetricsJson(const BehaviorMetrics& m, double seconds_per_sample) {
+  nlohmann::json bins = nlohmann::json::array();
+  for (int b = 0; b < kTtlcBins; ++b) {
+    const double v = m.nll_by_ttlc[static_cast<std::size_t>(b)];
+    bins.push_back({{"ttlc_from_s", 0.5 * b},
+                    {"ttlc_to_s", 0.5 * (b + 1)},
+                    {"samples", m.count_by_ttlc[static_cast<std::size_t>(b)]},
+                    {"nll", std::isnan(v) ? nlohmann::json() : nlohmann::json(v)}});
+  }
+  nlohmann::json reliability = nlohmann::json::array();
+  for (const auto& r : m.reliability) {
+    reliability.push_back(
+        {{"confidence", r.confidence}, {"accuracy", r.accuracy}, {"count", r.count}});
+  }
+  return {{"samples", m.samples},
+          {"lc_events", m.lc_events},
+          {"lk_events", m.lk_events},
+          {"micro", ScoresJson(m.micro)},
+          {"lcl", ScoresJson(m.per_class[0])},
+          {"lcr", ScoresJson(m.per_class[1])},
+          {"critical_fn", m.critical_fn},
+          {"critical_fp", m.critical_fp},
+          {"nll", m.nll},
+          {"nll_lk_events",
+           std::isnan(m.nll_lk_events) ? nlohmann::json() : nlohmann::json(m.nll_lk_events)},
+          {"nll_by_ttlc", bins},
+          {"average_prediction_time_s", m.average_prediction_time},
+          {"ece", m.ece},
+          {"reliability", reliability},
+          {"seconds_per_sample", seconds_per_sample}};
+}
+
+int RunEval(const ParsedArgs& args) {
+  const std::string split = args.Get("--split");
+  if (split != "test" && split != "all") {
+    throw UsageError("option --split: '" + split + "' is not test or all");
+  }
+  const BehaviorModel model = LoadBehaviorModel(args.Get("--model"));
+  DatasetOptions options;
+  options.whole_recording_split = split == "all";
+  const std::vector<std::string> data = args.GetAll("--data");
+  if (data.empty()) throw UsageError("missing --data RECORDING");
+  const BehaviorDataset ds = LoadDataset(data, options, args.Get("--cache"), stderr);
+  double seconds = 0;
+  const std::vector<PredictionRow> rows =
+      PredictSamples(model, ds, ds.SamplesOf(Split::kTest), &seconds);
+  if (args.Has("--predictions-out")) WritePredictionsCsv(rows, args.Get("--predictions-out"));
+  const BehaviorMetrics m = ComputeMetrics(rows);
+  nlohmann::json j = MetricsJson(m, seconds);
+  j["model"] = args.Get("--model");
+  j["kind"] = model.net->kind();
+  j["data"] = data;
+  j["split"] = split;
+  j["temperature"] = model.temperature;
+  if (args.Has("--json")) {
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  std::printf("%s (%s) on %s samples of %s: %ld predictions, %ld LC and %ld LK events\n\n",
+              args.Get("--model").c_str(), model.net->kind().c_str(), split.c_str(),
+              Join(data).c_str(), m.samples, m.lc_events, m.lk_events);
+  std::printf(
+      "| method | precision | recall | F1 | avg. prediction time (s) | critical FN | critical FP "
+      "|\n");
+  std::printf("|---|---|---|---|---|---|---|\n");
+  std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %ld | %ld |\n", model.net->kind().c_str(),
+              m.micro.precision, m.micro.recall, m.micro.f1, m.average_prediction_time,
+              m.critical_fn, m.critical_fp);
+  std::printf("| paper VBIN | 0.922 | 0.967 | 0.944 | 2.622 | 206 | 322 |\n\n");
+  for (int c = 0; c < 2; ++c) {
+    const ClassScores& s = m.per_class[static_cast<std::size_t>(c)];
+    std::printf("%s: precision %.3f recall %.3f F1 %.3f (TP %ld, FP %ld, critical FN %ld)\n",
+                c == 0 ? "LCL" : "LCR", s.precision, s.recall, s.f1, s.tp, s.fp, s.critical_fn);
+  }
+  std::printf("NLL %.4f (LK events %.4f), ECE %.4f, %.1f us per prediction\n", m.nll,
+              m.nll_lk_events, m.ece, 1e6 * seconds);
+  std::printf("NLL by TTLC (s):");
+  for (int b = 0; b < kTtlcBins; ++b)
+    std::printf(" %.1f:%.3f", 0.5 * (b + 1), m.nll_by_ttlc[static_cast<std::size_t>(b)]);
+  std::printf("\n");
+  return 0;
+}
+
+}  // namespace
+
+void RegisterTrainCommands(Registry& registry) {
+  registry.Add(
+      {.path = {"train"},
+       .summary = "train a behaviour model (vbin, vlstm) on recordings",
+       .description =
+           "Builds the behaviour dataset of the --data recordings (cached), trains on its\n"
+           "training split with Adam and early stopping on the validation NLL, fits a\n"
+           "softmax temperature on the validation split and writes a safetensors file\n"
+           "with the normalisation, temperature, data digest and this command. Learning\n"
+           "curves go to OUT.curves.csv. With --checkpoint, training resumes from it.",
+       .options = {{.name = "--model",
+                    .value_name = "KIND",
+                    .help = "vbin or vlstm",
+                    .default_value = "vbin"},
+                   {.name = "--data",
+                    .value_name = "RECORDING",
+                    .help = "NGSIM file (repeatable)",
+                    .repeatable = true},
+                   {.name = "--out", .value_name = "FILE.safetensors", .help = "model file"},
+                   {.name = "--epochs",
+                    .value_name = "N",
+                    .help = "maximum epochs",
+                    .default_value = "20"},
+                   {.name = "--batch-size",
+                    .value_name = "N",
+                    .help = "samples per step",
+                    .default_value = "128"},
+                   {.name = "--lr",
+                    .value_name = "X",
+                    .help = "Adam learning rate",
+                    .default_value = "0.001"},
+                   {.name = "--seed",
+                    .value_name = "S",
+                    .help = "initialisation and shuffling",
+                    .default_value = "1"},
+                   {.name = "--threads",
+                    .value_name = "N",
+                    .help = "1 or 2 replicas",
+                    .default_value = "2"},
+                   {.name = "--stride",
+                    .value_name = "K",
+                    .help = "every K-th frame of the training samples",
+                    .default_value = "1"},
+                   {.name = "--patience",
+                    .value_name = "N",
+                    .help = "early-stopping patience (epochs)",
+                    .default_value = "4"},
+                   {.name = "--class-weights",
+                    .help = "weight the loss by inverse class frequency"},
+                   {.name = "--checkpoint",
+                    .value_name = "FILE",
+                    .help = "checkpoint to write and resume from"},
+                   {.name = "--curves",
+                    .value_name = "FILE.csv",
+                    .help = "learning curves (default OUT.curves.csv)"},
+                   {.name = "--cache",
+                    .value_name = "DIR",
+                    .help = "dataset cache",
+                    .default_value = "out/cache"}},
+       .run = RunTrain});
+  registry.Add({.path = {"eval"},
+                .summary = "score a behaviour model with the protocol's metrics",
+                .description =
+                    "Precision, recall and F1 (micro over LCL/LCR and per class), critical FN/FP,\n"
+                    "NLL overall and per TTLC bin, average prediction time and calibration (ECE)\n"
+                    "on the test split of the --data recordings, or on all their samples with\n"
+                    "--split all (for recordings held out whole).",
+                .options = {{.name = "--model", .value_name = "FILE", .help = "model file"},
+                            {.name = "--data",
+                             .value_name = "RECORDING",
+                             .help = "NGSIM file (repeatable)",
+                             .repeatable = true},
+                            {.name = "--split",
+                             .value_name = "test|all",
+                             .help = "which samples",
+                             .default_value = "test"},
+                            {.name = "--json", .help = "machine-readable output"},
+                            {.name = "--predictions-out",
+                             .value_name = "FILE.csv",
+                             .help = "per-sample predictions"},
+                            {.name = "--cache",
+                             .value_name = "DIR",
+                             .help = "dataset cache",
+                             .default_value = "out/cache"}},
+                .run = RunEval});
+}
+
+}  // namespace mpdm::cli

@@ -1,0 +1,85 @@
+#pragma once
+// Training, model files and batch prediction of the behaviour networks (models.h) on a
+// BehaviorDataset. One code path for every model kind, so that comparisons are fair.
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mpdm/prediction/dataset.h"
+#include "mpdm/prediction/metrics.h"
+#include "mpdm/prediction/models.h"
+
+namespace mpdm {
+
+// A trained model as served: the network, the normalisation it was trained with and the softmax
+// temperature fitted on the validation split.
+struct BehaviorModel {
+  std::unique_ptr<BehaviorNet<float>> net;
+  FeatureNormalization normalization = FeatureNormalization::Identity();
+  double temperature = 1.0;
+  std::map<std::string, std::string> metadata;  // as stored in the file
+};
+
+// safetensors with metadata: model kind and sizes (mpdm.*), "normalization" (JSON),
+// "temperature", "protocol_version", "training_data" (a digest), "command", and
+// "parameters_sha256" (a digest of every tensor's values, checked on load).
+void SaveBehaviorModel(const std::string& path, const BehaviorModel& model,
+                       std::map<std::string, std::string> metadata = {});
+// Throws FileError naming the file on a malformed file, a missing or wrong tensor, a protocol
+// version other than kDatasetProtocolVersion, or a digest mismatch (a corrupt file).
+BehaviorModel LoadBehaviorModel(const std::string& path);
+
+struct TrainOptions {
+  std::string kind = "vbin";
+  BehaviorNetConfig config;
+  int max_epochs = 20;
+  int batch_size = 128;
+  double learning_rate = 1e-3;
+  double clip_norm = 5.0;
+  int patience = 4;           // epochs without a better validation NLL before stopping
+  int sample_stride = 1;      // use every k-th training sample of an event (consecutive frames
+                              // are nearly identical; stride trades little accuracy for speed)
+  bool class_weights = false; // weight classes by inverse frequency (an ablation)
+  std::uint64_t seed = 1;
+  int threads = 2;            // replicas, each on half of every batch
+  std::string checkpoint;     // file written after every epoch ("" none); resumed from if present
+  std::string curves_csv;     // learning curves ("" none)
+};
+
+struct EpochStats {
+  int epoch = 0;
+  double train_loss = 0, validation_nll = 0;
+  double samples_per_second = 0, seconds = 0;
+};
+
+struct TrainResult {
+  BehaviorModel model;
+  std::vector<EpochStats> curve;
+  int best_epoch = 0;
+  double best_validation_nll = 0;
+  double wall_seconds = 0;
+  long train_samples = 0;
+};
+
+// Progress: (epoch, step, steps_per_epoch, running loss, samples per second).
+using TrainProgress = std::function<void(int, int, int, double, double)>;
+
+// Trains on the dataset's training split with early stopping on the validation split's NLL,
+// then fits the temperature on the validation split. Deterministic for a given seed and thread
+// count.
+TrainResult TrainBehaviorModel(const BehaviorDataset& dataset, const TrainOptions& options,
+                               const TrainProgress& progress = {});
+
+// Predictions (temperature applied) for the given samples, one row each, in their order; the
+// average wall time per sample is written to *seconds_per_sample when non-null.
+std::vector<PredictionRow> PredictSamples(const BehaviorModel& model,
+                                          const BehaviorDataset& dataset,
+                                          const std::vector<std::size_t>& samples,
+                                          double* seconds_per_sample = nullptr,
+                                          int batch_size = 256);
+
+}  // namespace mpdm
