@@ -18,11 +18,11 @@ class UsageError : public std::runtime_error {
 };
 
 struct OptionSpec {
-  std::string name;           // with dashes: "--json"
-  std::string value_name{};     // "" for a flag without value, else e.g. "FILE"
+  std::string name;          // with dashes: "--json"
+  std::string value_name{};  // "" for a flag without value, else e.g. "FILE"
   std::string help{};
   std::string default_value{};  // shown in --help; returned by Get when absent ("" = none)
-  bool repeatable = false;    // may be given several times (GetAll)
+  bool repeatable = false;      // may be given several times (GetAll)
 };
 
 class ParsedArgs {
@@ -53,7 +53,7 @@ struct CommandSpec {
   std::string description{};      // paragraphs shown in this command's --help
   std::string positional_name{};  // e.g. "FILE..." ("" for none)
   int min_positional = 0;
-  int max_positional = 0;         // -1: unbounded
+  int max_positional = 0;  // -1: unbounded
   std::vector<OptionSpec> options{};
   std::function<int(const ParsedArgs&)> run{};
 };

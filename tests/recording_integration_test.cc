@@ -61,8 +61,8 @@ INSTANTIATE_TEST_SUITE_P(
         Expected{"ngsim/us101_0750am-0805am_subset370veh.csv", 156239, 291, 9402, 162, 78},
         Expected{"ngsim/us101_0805am-0820am_subset370veh.csv", 46794, 65, 8836, 38, 27},
         Expected{"ngsim/us101_0820am-0835am_subset370veh.csv", 11234, 14, 6269, 11, 1},
-        Expected{"ngsim_raw/us101_0750am-0805am_raw_sample_200veh_first15s.csv", 29800, 200,
-                 7967, 4, 4}));
+        Expected{"ngsim_raw/us101_0750am-0805am_raw_sample_200veh_first15s.csv", 29800, 200, 7967,
+                 4, 4}));
 
 TEST(RealRecordingTest, VehicleTwoIsTheCanonicalFirstTrack) {
   MPDM_REQUIRE_DATA(path, "ngsim_raw/us101_0750am-0805am_vehicle2_full_track.csv");

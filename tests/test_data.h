@@ -25,9 +25,9 @@ inline std::string DataFile(const std::string& relative) {
 }  // namespace mpdm::testing
 
 // Skips the current test with a message naming the missing file.
-#define MPDM_REQUIRE_DATA(var, relative)                                                 \
-  const std::string var = ::mpdm::testing::DataFile(relative);                           \
-  if (var.empty()) {                                                                     \
-    GTEST_SKIP() << "data file " << relative << " not found under "                      \
-                 << ::mpdm::testing::DataDir() << " (set MPDM_DATA_DIR)";                \
+#define MPDM_REQUIRE_DATA(var, relative)                                                          \
+  const std::string var = ::mpdm::testing::DataFile(relative);                                    \
+  if (var.empty()) {                                                                              \
+    GTEST_SKIP() << "data file " << relative << " not found under " << ::mpdm::testing::DataDir() \
+                 << " (set MPDM_DATA_DIR)";                                                       \
   }

@@ -39,7 +39,7 @@ void CheckArgument(bool ok, std::string_view name, std::string_view reason);
 
 // CheckArgument that builds its message only on failure: for checks on hot paths (constructors
 // of polylines and paths run thousands of times per planning cycle) whose reasons format numbers.
-#define MPDM_CHECK_ARGUMENT(ok, name, reason)                   \
-  do {                                                          \
+#define MPDM_CHECK_ARGUMENT(ok, name, reason)                  \
+  do {                                                         \
     if (!(ok)) ::mpdm::ThrowInvalidArgument((name), (reason)); \
   } while (false)

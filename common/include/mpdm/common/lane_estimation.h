@@ -29,8 +29,8 @@
 namespace mpdm {
 
 struct LocationProfile {
-  std::string name;     // as in NGSIM's Location column, lower case
-  int main_lanes = 0;   // lanes 1..main_lanes are main lanes
+  std::string name;    // as in NGSIM's Location column, lower case
+  int main_lanes = 0;  // lanes 1..main_lanes are main lanes
   std::vector<std::pair<int, LaneKind>> other_lanes;
 };
 
@@ -49,7 +49,7 @@ struct LaneSample {
 struct LaneEstimationOptions {
   double bin_m = 30.0;
   double kernel_m = 0.3;
-  int min_samples_per_bin = 60;  // 6 s of samples: two or three vehicles
+  int min_samples_per_bin = 60;     // 6 s of samples: two or three vehicles
   double max_lateral_speed = 0.25;  // m/s
 };
 

@@ -19,11 +19,32 @@
 namespace mpdm {
 
 enum class NgsimColumn : int {
-  kVehicleId, kFrameId, kTotalFrames, kGlobalTime, kLocalX, kLocalY, kGlobalX, kGlobalY,
-  kLength, kWidth, kClass, kVelocity, kAcceleration, kLaneId, kPreceding, kFollowing,
-  kSpaceHeadway, kTimeHeadway,
+  kVehicleId,
+  kFrameId,
+  kTotalFrames,
+  kGlobalTime,
+  kLocalX,
+  kLocalY,
+  kGlobalX,
+  kGlobalY,
+  kLength,
+  kWidth,
+  kClass,
+  kVelocity,
+  kAcceleration,
+  kLaneId,
+  kPreceding,
+  kFollowing,
+  kSpaceHeadway,
+  kTimeHeadway,
   // Portal-only columns.
-  kOZone, kDZone, kIntId, kSectionId, kDirection, kMovement, kLocation,
+  kOZone,
+  kDZone,
+  kIntId,
+  kSectionId,
+  kDirection,
+  kMovement,
+  kLocation,
   kCount
 };
 inline constexpr int kNgsimColumnCount = static_cast<int>(NgsimColumn::kCount);
@@ -45,16 +66,16 @@ struct NgsimRow {
   double acceleration = 0;            // ft/s^2 (v_Acc)
   std::int32_t lane_id = 0;           // 0: unknown
   std::int64_t preceding = 0, following = 0;  // 0: none
-  double space_headway = 0;           // ft
-  double time_headway = 0;            // s (NGSIM writes 9999.99 for none)
+  double space_headway = 0;                   // ft
+  double time_headway = 0;                    // s (NGSIM writes 9999.99 for none)
   std::int32_t o_zone = 0, d_zone = 0, int_id = 0, section_id = 0, direction = 0, movement = 0;
-  std::int32_t location = 0;          // index into NgsimTable::locations
+  std::int32_t location = 0;  // index into NgsimTable::locations
 };
 
 struct NgsimTable {
-  std::string source;                      // file name, for messages
-  std::vector<NgsimRow> rows;              // in file order
-  std::vector<std::string> locations;      // distinct Location values ("" when absent)
+  std::string source;                             // file name, for messages
+  std::vector<NgsimRow> rows;                     // in file order
+  std::vector<std::string> locations;             // distinct Location values ("" when absent)
   std::array<bool, kNgsimColumnCount> present{};  // which columns the file had
 
   bool Has(NgsimColumn c) const { return present[static_cast<int>(c)]; }

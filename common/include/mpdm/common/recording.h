@@ -69,7 +69,7 @@ struct Recording {
   bool lane_ids_from_file = false;  // whether the file had Lane_ID (else lanes come from Local_X)
 
   double duration_s() const;
-  std::size_t FrameCount() const;   // distinct frames holding at least one vehicle
+  std::size_t FrameCount() const;  // distinct frames holding at least one vehicle
 };
 
 // Builds one recording per location present in the table (a portal CSV may hold several).

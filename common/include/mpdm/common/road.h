@@ -43,10 +43,10 @@ struct LanePosition {
 
 struct SyntheticRoadSpec {
   std::string location = "synthetic";
-  int main_lanes = 5;          // >= 1
-  double lane_width = 3.66;    // m, > 0
-  double length = 640.0;       // m, > 0
-  double curvature = 0.0;      // 1/m of the reference line (0: straight; |k| * length < pi)
+  int main_lanes = 5;        // >= 1
+  double lane_width = 3.66;  // m, > 0
+  double length = 640.0;     // m, > 0
+  double curvature = 0.0;    // 1/m of the reference line (0: straight; |k| * length < pi)
   // Optional lanes right of the main lanes, each on [s_begin, s_end]; numbered after the main
   // lanes in the order given (US-101: 6 auxiliary, 7 on-ramp, 8 off-ramp).
   struct ExtraLane {

@@ -13,9 +13,9 @@
 namespace mpdm {
 
 struct SmoothedSignal {
-  std::vector<double> value;   // smoothed samples
-  std::vector<double> rate;    // first derivative (units per second)
-  std::vector<double> rate2;   // second derivative
+  std::vector<double> value;  // smoothed samples
+  std::vector<double> rate;   // first derivative (units per second)
+  std::vector<double> rate2;  // second derivative
 };
 
 // Preconditions: dt > 0, half_window >= 1, samples finite.

@@ -8,12 +8,12 @@
 namespace mpdm {
 
 struct VehicleLimits {
-  double max_accel = 3.0;            // m/s^2
-  double max_decel = 8.0;            // m/s^2, positive (full braking)
-  double max_speed = 45.0;           // m/s
-  double max_curvature = 0.2;        // 1/m (about 5 m turning radius)
-  double max_curvature_rate = 0.1;   // 1/(m s)
-  double max_lateral_accel = 4.0;    // m/s^2: |kappa| <= a_lat / v^2 at speed
+  double max_accel = 3.0;           // m/s^2
+  double max_decel = 8.0;           // m/s^2, positive (full braking)
+  double max_speed = 45.0;          // m/s
+  double max_curvature = 0.2;       // 1/m (about 5 m turning radius)
+  double max_curvature_rate = 0.1;  // 1/(m s)
+  double max_lateral_accel = 4.0;   // m/s^2: |kappa| <= a_lat / v^2 at speed
 };
 
 // Throws std::invalid_argument naming the first non-positive or non-finite field.
@@ -26,11 +26,11 @@ struct VehicleShape {
 
 // Kinematic state in the Cartesian (world) frame.
 struct VehicleState {
-  double x = 0, y = 0;     // centre, m
-  double heading = 0;      // rad
-  double speed = 0;        // m/s, >= 0 (no reversing on a highway)
-  double accel = 0;        // m/s^2, last applied
-  double curvature = 0;    // 1/m, last applied
+  double x = 0, y = 0;   // centre, m
+  double heading = 0;    // rad
+  double speed = 0;      // m/s, >= 0 (no reversing on a highway)
+  double accel = 0;      // m/s^2, last applied
+  double curvature = 0;  // 1/m, last applied
 };
 
 // What a driver commands; the model clamps it to the limits.

@@ -14,20 +14,20 @@ namespace mpdm {
 
 // A vehicle's place on the road, kept current by World::Update.
 struct RoadPose {
-  double s = 0, d = 0;       // on the road's reference line
-  int lane_id = 0;           // lane holding the centre (0: off the lanes)
-  double d_centre = 0;       // lateral offset from that lane's centre, positive left
+  double s = 0, d = 0;  // on the road's reference line
+  int lane_id = 0;      // lane holding the centre (0: off the lanes)
+  double d_centre = 0;  // lateral offset from that lane's centre, positive left
   double lane_width = 0;
-  double heading_rel = 0;    // heading relative to the road direction, rad
+  double heading_rel = 0;        // heading relative to the road direction, rad
   double v_long = 0, v_lat = 0;  // velocity along / across the road, m/s
   // A second lane the footprint reaches into (a vehicle astride a dividing line blocks both).
   int other_lane_id = 0;
 };
 
 struct Neighbor {
-  int index = -1;  // into World's vehicles; -1: none
+  int index = -1;                                        // into World's vehicles; -1: none
   double gap = std::numeric_limits<double>::infinity();  // bumper to bumper along s, m
-  double speed = 0;                                        // its v_long, m/s
+  double speed = 0;                                      // its v_long, m/s
   bool exists() const { return index >= 0; }
 };
 
@@ -56,8 +56,8 @@ class World {
   void SetStates(const std::vector<VehicleState>& states);
   void SetState(std::size_t i, const VehicleState& state);  // call Update() after a batch
   void Update();
-  void Add(Vehicle vehicle);     // then Update()
-  void Remove(std::size_t i);    // swaps the last vehicle into i; then Update()
+  void Add(Vehicle vehicle);   // then Update()
+  void Remove(std::size_t i);  // swaps the last vehicle into i; then Update()
 
   // Nearest vehicle ahead of / behind vehicle i in `lane_id` (any lane, not only its own); gap
   // is between facing bumpers, negative when they overlap along s.

@@ -19,9 +19,9 @@ struct LaneChangePathParams {
 void Validate(const LaneChangePathParams& p);
 
 struct LaneChangePath {
-  Polyline path;            // Cartesian, from the vehicle's position to the target lane centre
-  double s_end = 0;         // road s where the vehicle is centred in the target lane
-  double max_curvature = 0; // 1/m along the manoeuvre (bounded by 1/R)
+  Polyline path;             // Cartesian, from the vehicle's position to the target lane centre
+  double s_end = 0;          // road s where the vehicle is centred in the target lane
+  double max_curvature = 0;  // 1/m along the manoeuvre (bounded by 1/R)
 };
 
 // Precondition: target_lane exists at pose.s (std::invalid_argument otherwise). `speed` below

@@ -5,10 +5,10 @@
 namespace mpdm {
 
 struct MobilParams {
-  double politeness = 0.3;      // p: weight of the others' advantage
-  double threshold = 0.2;       // delta a_th, m/s^2
-  double bias_right = 0.1;      // delta a_bias, m/s^2: keep-right (European) or 0
-  double safe_braking = 4.0;    // b_safe, m/s^2: the new follower may not have to brake harder
+  double politeness = 0.3;    // p: weight of the others' advantage
+  double threshold = 0.2;     // delta a_th, m/s^2
+  double bias_right = 0.1;    // delta a_bias, m/s^2: keep-right (European) or 0
+  double safe_braking = 4.0;  // b_safe, m/s^2: the new follower may not have to brake harder
 };
 
 void Validate(const MobilParams& p);
@@ -21,8 +21,8 @@ struct MobilAccelerations {
 };
 
 struct MobilResult {
-  bool safe = false;       // new_follower_after >= -safe_braking and self_after >= -safe_braking
-  double incentive = 0;    // left side of the incentive criterion minus the threshold (and bias)
+  bool safe = false;     // new_follower_after >= -safe_braking and self_after >= -safe_braking
+  double incentive = 0;  // left side of the incentive criterion minus the threshold (and bias)
   bool change() const { return safe && incentive > 0; }
 };
 

@@ -40,14 +40,14 @@ struct TrainOptions {
   int batch_size = 128;
   double learning_rate = 1e-3;
   double clip_norm = 5.0;
-  int patience = 4;           // epochs without a better validation NLL before stopping
-  int sample_stride = 1;      // use every k-th training sample of an event (consecutive frames
-                              // are nearly identical; stride trades little accuracy for speed)
-  bool class_weights = false; // weight classes by inverse frequency (an ablation)
+  int patience = 4;            // epochs without a better validation NLL before stopping
+  int sample_stride = 1;       // use every k-th training sample of an event (consecutive frames
+                               // are nearly identical; stride trades little accuracy for speed)
+  bool class_weights = false;  // weight classes by inverse frequency (an ablation)
   std::uint64_t seed = 1;
-  int threads = 2;            // replicas, each on half of every batch
-  std::string checkpoint;     // file written after every epoch ("" none); resumed from if present
-  std::string curves_csv;     // learning curves ("" none)
+  int threads = 2;         // replicas, each on half of every batch
+  std::string checkpoint;  // file written after every epoch ("" none); resumed from if present
+  std::string curves_csv;  // learning curves ("" none)
 };
 
 struct EpochStats {
