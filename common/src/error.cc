@@ -1,5 +1,8 @@
 #include "mpdm/common/error.h"
 
+#include <cmath>
+#include <sstream>
+
 namespace mpdm {
 
 namespace {
@@ -22,6 +25,22 @@ void CheckArgument(bool ok, std::string_view name, std::string_view reason) {
 
 void ThrowInvalidArgument(std::string_view name, std::string_view reason) {
   throw std::invalid_argument(std::string(name) + ": " + std::string(reason));
+}
+
+std::string FormatNumber(double v) {
+  std::ostringstream out;
+  out << v;
+  return out.str();
+}
+
+void CheckPositive(double value, std::string_view name) {
+  if (std::isfinite(value) && value > 0.0) return;
+  ThrowInvalidArgument(name, "must be positive and finite, got " + FormatNumber(value));
+}
+
+void CheckNonNegative(double value, std::string_view name) {
+  if (std::isfinite(value) && value >= 0.0) return;
+  ThrowInvalidArgument(name, "must be non-negative and finite, got " + FormatNumber(value));
 }
 
 }  // namespace mpdm

@@ -12,18 +12,10 @@
 
 namespace mpdm {
 
-namespace {
-
-std::string Num(double v) {
-  std::ostringstream out;
-  out << v;
-  return out.str();
-}
-
-}  // namespace
+namespace {}  // namespace
 
 PiecewiseLinear::PiecewiseLinear(double value) : xs_{0.0}, ys_{value} {
-  MPDM_CHECK_ARGUMENT(std::isfinite(value), "value", "must be finite, got " + Num(value));
+  MPDM_CHECK_ARGUMENT(std::isfinite(value), "value", "must be finite, got " + FormatNumber(value));
 }
 
 PiecewiseLinear::PiecewiseLinear(std::vector<double> xs, std::vector<double> ys)
@@ -33,14 +25,16 @@ PiecewiseLinear::PiecewiseLinear(std::vector<double> xs, std::vector<double> ys)
       ys_.size() == xs_.size(), "ys",
       "has " + std::to_string(ys_.size()) + " values for " + std::to_string(xs_.size()) + " xs");
   for (std::size_t i = 0; i < xs_.size(); ++i) {
-    MPDM_CHECK_ARGUMENT(std::isfinite(xs_[i]), "xs",
-                        "xs[" + std::to_string(i) + "] is not finite (" + Num(xs_[i]) + ")");
-    MPDM_CHECK_ARGUMENT(std::isfinite(ys_[i]), "ys",
-                        "ys[" + std::to_string(i) + "] is not finite (" + Num(ys_[i]) + ")");
+    MPDM_CHECK_ARGUMENT(
+        std::isfinite(xs_[i]), "xs",
+        "xs[" + std::to_string(i) + "] is not finite (" + FormatNumber(xs_[i]) + ")");
+    MPDM_CHECK_ARGUMENT(
+        std::isfinite(ys_[i]), "ys",
+        "ys[" + std::to_string(i) + "] is not finite (" + FormatNumber(ys_[i]) + ")");
     if (i > 0) {
       MPDM_CHECK_ARGUMENT(xs_[i] > xs_[i - 1], "xs",
-                          "must be strictly increasing, but xs[" + std::to_string(i) +
-                              "] = " + Num(xs_[i]) + " follows " + Num(xs_[i - 1]));
+                          "must be strictly increasing, but xs[" + std::to_string(i) + "] = " +
+                              FormatNumber(xs_[i]) + " follows " + FormatNumber(xs_[i - 1]));
     }
   }
 }

@@ -20,12 +20,6 @@ constexpr std::size_t kLeafSegments = 4;
 // (differently rounded) distance ties the best one.
 constexpr double kBoxPadding = 1e-7;
 
-std::string Num(double v) {
-  std::ostringstream out;
-  out << v;
-  return out.str();
-}
-
 double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
   return a.x() * b.y() - a.y() * b.x();
 }
@@ -63,14 +57,15 @@ Polyline::Polyline(std::vector<Eigen::Vector2d> points) : points_(std::move(poin
   s_.push_back(0.0);
   for (std::size_t i = 0; i < points_.size(); ++i) {
     MPDM_CHECK_ARGUMENT(points_[i].allFinite(), "points",
-                        "point " + std::to_string(i) + " is not finite (" + Num(points_[i].x()) +
-                            ", " + Num(points_[i].y()) + ")");
+                        "point " + std::to_string(i) + " is not finite (" +
+                            FormatNumber(points_[i].x()) + ", " + FormatNumber(points_[i].y()) +
+                            ")");
     if (i == 0) continue;
     const double gap = (points_[i] - points_[i - 1]).norm();
     MPDM_CHECK_ARGUMENT(gap >= kMinSpacing, "points",
                         "points " + std::to_string(i - 1) + " and " + std::to_string(i) + " are " +
-                            Num(gap) + " m apart, less than the minimum " + Num(kMinSpacing) +
-                            " m");
+                            FormatNumber(gap) + " m apart, less than the minimum " +
+                            FormatNumber(kMinSpacing) + " m");
     s_.push_back(s_.back() + gap);
   }
   const std::size_t segments = points_.size() - 1;
@@ -79,9 +74,10 @@ Polyline::Polyline(std::vector<Eigen::Vector2d> points) : points_(std::move(poin
 }
 
 Polyline Polyline::Straight(const Eigen::Vector2d& start, double heading, double length) {
-  MPDM_CHECK_ARGUMENT(std::isfinite(heading), "heading", "must be finite, got " + Num(heading));
+  MPDM_CHECK_ARGUMENT(std::isfinite(heading), "heading",
+                      "must be finite, got " + FormatNumber(heading));
   MPDM_CHECK_ARGUMENT(std::isfinite(length) && length > 0.0, "length",
-                      "must be positive and finite, got " + Num(length));
+                      "must be positive and finite, got " + FormatNumber(length));
   return Polyline({start, start + length * Eigen::Vector2d(std::cos(heading), std::sin(heading))});
 }
 

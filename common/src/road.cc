@@ -19,12 +19,6 @@ namespace {
 constexpr double kAdjacencyTolerance = 0.5;  // m
 constexpr double kArcSampleSpacing = 2.0;    // m between the vertices of a curved reference
 
-std::string Num(double v) {
-  std::ostringstream out;
-  out << v;
-  return out.str();
-}
-
 const Lane* FindLane(const std::vector<Lane>& lanes, int id) {
   const auto it = std::lower_bound(lanes.begin(), lanes.end(), id,
                                    [](const Lane& lane, int key) { return lane.id < key; });
@@ -99,11 +93,12 @@ Road::Road(std::string location, Polyline reference, std::vector<Lane> lanes)
     MPDM_CHECK_ARGUMENT(std::isfinite(lane.s_begin) && std::isfinite(lane.s_end), name(lane.id),
                         "s_begin and s_end must be finite");
     MPDM_CHECK_ARGUMENT(lane.s_begin < lane.s_end, name(lane.id),
-                        "s_begin (" + Num(lane.s_begin) + " m) must be less than s_end (" +
-                            Num(lane.s_end) + " m)");
+                        "s_begin (" + FormatNumber(lane.s_begin) + " m) must be less than s_end (" +
+                            FormatNumber(lane.s_end) + " m)");
     // Linear interpolation of positive samples is positive everywhere.
     for (double w : lane.width.ys()) {
-      MPDM_CHECK_ARGUMENT(w > 0.0, name(lane.id), "width must be positive, got " + Num(w) + " m");
+      MPDM_CHECK_ARGUMENT(w > 0.0, name(lane.id),
+                          "width must be positive, got " + FormatNumber(w) + " m");
     }
   }
   std::sort(lanes_.begin(), lanes_.end(), [](const Lane& a, const Lane& b) { return a.id < b.id; });
@@ -117,14 +112,14 @@ Road Road::FromSpec(const SyntheticRoadSpec& spec) {
   MPDM_CHECK_ARGUMENT(spec.main_lanes >= 1, "main_lanes",
                       "must be at least 1, got " + std::to_string(spec.main_lanes));
   MPDM_CHECK_ARGUMENT(std::isfinite(spec.lane_width) && spec.lane_width > 0.0, "lane_width",
-                      "must be positive and finite, got " + Num(spec.lane_width));
+                      "must be positive and finite, got " + FormatNumber(spec.lane_width));
   MPDM_CHECK_ARGUMENT(std::isfinite(spec.length) && spec.length > 0.0, "length",
-                      "must be positive and finite, got " + Num(spec.length));
+                      "must be positive and finite, got " + FormatNumber(spec.length));
   MPDM_CHECK_ARGUMENT(
       std::isfinite(spec.curvature) && std::abs(spec.curvature) * spec.length < std::numbers::pi,
       "curvature",
-      "|curvature| * length must be less than pi, got |" + Num(spec.curvature) + "| * " +
-          Num(spec.length));
+      "|curvature| * length must be less than pi, got |" + FormatNumber(spec.curvature) + "| * " +
+          FormatNumber(spec.length));
 
   // First fit: each extra lane takes the innermost slot right of the main lanes that no earlier
   // extra lane occupies over an overlapping stretch.
@@ -137,11 +132,11 @@ Road Road::FromSpec(const SyntheticRoadSpec& spec) {
     MPDM_CHECK_ARGUMENT(std::isfinite(lane.s_begin) && std::isfinite(lane.s_end), field,
                         "s_begin and s_end must be finite");
     MPDM_CHECK_ARGUMENT(lane.s_begin >= 0.0 && lane.s_end <= spec.length, field,
-                        "[" + Num(lane.s_begin) + ", " + Num(lane.s_end) +
-                            "] m is not inside [0, " + Num(spec.length) + "] m");
+                        "[" + FormatNumber(lane.s_begin) + ", " + FormatNumber(lane.s_end) +
+                            "] m is not inside [0, " + FormatNumber(spec.length) + "] m");
     MPDM_CHECK_ARGUMENT(lane.s_begin < lane.s_end, field,
-                        "s_begin (" + Num(lane.s_begin) + " m) must be less than s_end (" +
-                            Num(lane.s_end) + " m)");
+                        "s_begin (" + FormatNumber(lane.s_begin) + " m) must be less than s_end (" +
+                            FormatNumber(lane.s_end) + " m)");
     for (bool moved = true; moved;) {
       moved = false;
       for (std::size_t k = 0; k < j; ++k) {
@@ -157,9 +152,9 @@ Road Road::FromSpec(const SyntheticRoadSpec& spec) {
   // Lanes lie right of the reference line, i.e. inside a right-hand curve; they must not reach
   // past its centre.
   MPDM_CHECK_ARGUMENT(spec.curvature >= 0.0 || -spec.curvature * road_width < 1.0, "curvature",
-                      "the radius " + Num(1.0 / std::abs(spec.curvature)) +
-                          " m of a right-hand curve must exceed the road width " + Num(road_width) +
-                          " m");
+                      "the radius " + FormatNumber(1.0 / std::abs(spec.curvature)) +
+                          " m of a right-hand curve must exceed the road width " +
+                          FormatNumber(road_width) + " m");
 
   const auto centre = [&spec](int position) {  // 1-based lateral position from the left
     return -(position - 0.5) * spec.lane_width;
@@ -251,7 +246,7 @@ std::optional<LanePosition> Road::Locate(const FrenetPoint& f) const {
 
 Polyline Road::LaneCentre(int lane_id, double step) const {
   MPDM_CHECK_ARGUMENT(std::isfinite(step) && step > 0.0, "step",
-                      "must be positive and finite, got " + Num(step));
+                      "must be positive and finite, got " + FormatNumber(step));
   const Lane& l = lane(lane_id);
   const double span = l.s_end - l.s_begin;
   // Even spacing no longer than `step` avoids a sliver of a last segment.

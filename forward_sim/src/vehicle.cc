@@ -16,13 +16,6 @@ namespace {
 // limit, and cheaper than sin: nearly every highway step turns by less than 0.1 rad.
 constexpr double kSeriesHalfAngle = 0.05;
 
-void CheckPositive(double value, const char* name) {
-  if (std::isfinite(value) && value > 0.0) return;
-  std::ostringstream reason;
-  reason << "must be positive and finite, got " << value;
-  MPDM_CHECK_ARGUMENT(false, name, reason.str());
-}
-
 double Sinc(double x) {
   if (std::abs(x) < kSeriesHalfAngle) {
     const double x2 = x * x;

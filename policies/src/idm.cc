@@ -17,18 +17,6 @@ namespace {
 constexpr double kOverlapGap = 0.1;
 constexpr double kOverlapBrakingBound = 9.0;  // in units of b
 
-std::string Num(double v) {
-  std::ostringstream out;
-  out << v;
-  return out.str();
-}
-
-// The reason is formatted only on failure: validation runs on every lane change path planned.
-void CheckPositive(double value, std::string_view name) {
-  if (std::isfinite(value) && value > 0.0) return;
-  MPDM_CHECK_ARGUMENT(false, name, "must be positive and finite, got " + Num(value));
-}
-
 // (v/v0)^delta runs for every vehicle in every rollout step; std::pow costs several times a
 // couple of multiplications, and delta = 4 is what practically everyone uses.
 double RatioPower(double ratio, double delta) {
@@ -67,7 +55,8 @@ double IdmAcceleration(const IdmParams& p, double v, double gap, double v_lead) 
 
 double IdmEquilibriumGap(const IdmParams& p, double v) {
   if (!(std::isfinite(v) && v >= 0.0 && v < p.v0)) {
-    MPDM_CHECK_ARGUMENT(false, "v", "must lie in [0, v0 = " + Num(p.v0) + ") m/s, got " + Num(v));
+    MPDM_CHECK_ARGUMENT(
+        false, "v", "must lie in [0, v0 = " + FormatNumber(p.v0) + ") m/s, got " + FormatNumber(v));
   }
   return (p.s0 + v * p.T) / std::sqrt(1.0 - RatioPower(v / p.v0, p.delta));
 }

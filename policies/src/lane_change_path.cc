@@ -27,12 +27,6 @@ constexpr double kMaxDetour = 1.05;
 constexpr double kGrowth = 1.25;
 constexpr int kMaxAttempts = 40;
 
-std::string Num(double v) {
-  std::ostringstream out;
-  out << v;
-  return out.str();
-}
-
 // OMPL states are raw allocations of the space; this frees them on every exit path.
 class ScopedState {
  public:
@@ -58,13 +52,13 @@ void Validate(const LaneChangePathParams& p) {
   // Reasons are formatted only on failure: this runs for every path planned.
   const auto positive = [](double value, std::string_view name) {
     if (std::isfinite(value) && value > 0.0) return;
-    MPDM_CHECK_ARGUMENT(false, name, "must be positive and finite, got " + Num(value));
+    MPDM_CHECK_ARGUMENT(false, name, "must be positive and finite, got " + FormatNumber(value));
   };
   positive(p.max_lateral_accel, "max_lateral_accel");
   positive(p.min_duration, "min_duration");
   if (!(std::isfinite(p.settle_length) && p.settle_length >= 0.0)) {
     MPDM_CHECK_ARGUMENT(false, "settle_length",
-                        "must be non-negative and finite, got " + Num(p.settle_length));
+                        "must be non-negative and finite, got " + FormatNumber(p.settle_length));
   }
   positive(p.sample_step, "sample_step");
 }
@@ -79,7 +73,7 @@ LaneChangePath PlanLaneChangePath(const Road& road, const RoadPose& pose, double
   if (!(road.HasLane(target_lane) && road.lane(target_lane).ExistsAt(pose.s))) {
     MPDM_CHECK_ARGUMENT(false, "target_lane",
                         "lane " + std::to_string(target_lane) + " does not exist at s = " +
-                            Num(pose.s) + " m on road " + road.location());
+                            FormatNumber(pose.s) + " m on road " + road.location());
   }
   const Lane& lane = road.lane(target_lane);
   const double v = std::max(speed, 1.0);
@@ -109,7 +103,7 @@ LaneChangePath PlanLaneChangePath(const Road& road, const RoadPose& pose, double
     if (attempt + 1 >= kMaxAttempts) {
       MPDM_CHECK_ARGUMENT(false, "pose",
                           "no lane change path without a loop found (heading_rel " +
-                              Num(pose.heading_rel) + " rad)");
+                              FormatNumber(pose.heading_rel) + " rad)");
     }
     length *= kGrowth;
   }

@@ -25,12 +25,6 @@ constexpr double kMinDesiredSpeed = 0.1;  // m/s
 constexpr double kCentredOffset = 0.2;    // m
 constexpr double kCentredHeading = 0.02;  // rad
 
-std::string Num(double v) {
-  std::ostringstream out;
-  out << v;
-  return out.str();
-}
-
 // Nested parameter structs name their fields without the parent; the prefix makes "idm.v0" out
 // of "v0" so the message points at the right struct.
 template <typename Params>
@@ -230,17 +224,18 @@ void Validate(const PolicyParams& p) {
   // Reasons are formatted only on failure: policies are constructed per planning cycle.
   if (!(std::isfinite(p.speed_delta) && p.speed_delta >= 0.0)) {
     MPDM_CHECK_ARGUMENT(false, "speed_delta",
-                        "must be non-negative and finite, got " + Num(p.speed_delta));
+                        "must be non-negative and finite, got " + FormatNumber(p.speed_delta));
   }
   if (!(std::isfinite(p.safe_braking) && p.safe_braking > 0.0)) {
     MPDM_CHECK_ARGUMENT(false, "safe_braking",
-                        "must be positive and finite, got " + Num(p.safe_braking));
+                        "must be positive and finite, got " + FormatNumber(p.safe_braking));
   }
   // Below safe_braking a change would abort the moment it was accepted.
   if (!(std::isfinite(p.abort_braking) && p.abort_braking >= p.safe_braking)) {
     MPDM_CHECK_ARGUMENT(false, "abort_braking",
-                        "must be finite and at least safe_braking (" + Num(p.safe_braking) +
-                            " m/s^2), got " + Num(p.abort_braking));
+                        "must be finite and at least safe_braking (" +
+                            FormatNumber(p.safe_braking) + " m/s^2), got " +
+                            FormatNumber(p.abort_braking));
   }
 }
 

@@ -9,29 +9,13 @@
 
 namespace mpdm {
 
-namespace {
-
-std::string Num(double v) {
-  std::ostringstream out;
-  out << v;
-  return out.str();
-}
-
-// The reason is formatted only on failure.
-void CheckNonNegative(double value, std::string_view name) {
-  if (std::isfinite(value) && value >= 0.0) return;
-  MPDM_CHECK_ARGUMENT(false, name, "must be non-negative and finite, got " + Num(value));
-}
-
-}  // namespace
-
 void Validate(const MobilParams& p) {
   CheckNonNegative(p.politeness, "politeness");
   CheckNonNegative(p.threshold, "threshold");
   CheckNonNegative(p.bias_right, "bias_right");
   if (!(std::isfinite(p.safe_braking) && p.safe_braking > 0.0)) {
     MPDM_CHECK_ARGUMENT(false, "safe_braking",
-                        "must be positive and finite, got " + Num(p.safe_braking));
+                        "must be positive and finite, got " + FormatNumber(p.safe_braking));
   }
 }
 

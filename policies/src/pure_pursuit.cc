@@ -10,30 +10,14 @@
 
 namespace mpdm {
 
-namespace {
-
-std::string Num(double v) {
-  std::ostringstream out;
-  out << v;
-  return out.str();
-}
-
-// The reason is formatted only on failure.
-void CheckPositive(double value, std::string_view name) {
-  if (std::isfinite(value) && value > 0.0) return;
-  MPDM_CHECK_ARGUMENT(false, name, "must be positive and finite, got " + Num(value));
-}
-
-}  // namespace
-
 void Validate(const PurePursuitParams& p) {
   CheckPositive(p.lookahead_time, "lookahead_time");
   CheckPositive(p.min_lookahead, "min_lookahead");
   CheckPositive(p.max_lookahead, "max_lookahead");
   if (!(p.max_lookahead >= p.min_lookahead)) {
     MPDM_CHECK_ARGUMENT(false, "max_lookahead",
-                        "must be at least min_lookahead (" + Num(p.min_lookahead) + " m), got " +
-                            Num(p.max_lookahead));
+                        "must be at least min_lookahead (" + FormatNumber(p.min_lookahead) +
+                            " m), got " + FormatNumber(p.max_lookahead));
   }
 }
 

@@ -13,12 +13,6 @@ namespace {
 constexpr int kEastbound = 1;
 constexpr int kSouthbound = 4;
 
-std::string Num(double v) {
-  std::ostringstream out;
-  out << v;
-  return out.str();
-}
-
 // US-101 (Hollywood Freeway, southbound): 2,100 ft between the Ventura on-ramp and the Cahuenga
 // off-ramp. The on-ramp feeds the auxiliary lane, which turns into the off-ramp; the extra lanes
 // are listed in id order 6, 7, 8 and, not overlapping, share one slot right of lane 5.
@@ -104,7 +98,8 @@ ScenarioSpec Build(const std::string& name) {
   if (level == "free") d << "free flow, ";
   if (level == "dense") d << "dense flow, ";
   if (level == "congested") d << "congested (stop-and-go behind a bottleneck), ";
-  d << Num(s.mainline_inflow) << " veh/h/lane at " << Num(s.free_flow_speed) << " m/s";
+  d << FormatNumber(s.mainline_inflow) << " veh/h/lane at " << FormatNumber(s.free_flow_speed)
+    << " m/s";
   s.description = d.str();
   return s;
 }
@@ -120,17 +115,17 @@ void Validate(const ScenarioSpec& s) {
   Check(s.road.location == s.location, s, "road.location",
         "must equal location '" + s.location + "'");
   Check(std::isfinite(s.free_flow_speed) && s.free_flow_speed > 0, s, "free_flow_speed",
-        "must be positive, got " + Num(s.free_flow_speed));
+        "must be positive, got " + FormatNumber(s.free_flow_speed));
   Check(std::isfinite(s.mainline_inflow) && s.mainline_inflow >= 0, s, "mainline_inflow",
-        "must be >= 0, got " + Num(s.mainline_inflow));
+        "must be >= 0, got " + FormatNumber(s.mainline_inflow));
   Check(std::isfinite(s.onramp_inflow) && s.onramp_inflow >= 0, s, "onramp_inflow",
-        "must be >= 0, got " + Num(s.onramp_inflow));
+        "must be >= 0, got " + FormatNumber(s.onramp_inflow));
   Check(s.exit_fraction >= 0 && s.exit_fraction <= 1, s, "exit_fraction",
-        "must be in [0, 1], got " + Num(s.exit_fraction));
+        "must be in [0, 1], got " + FormatNumber(s.exit_fraction));
   Check(s.truck_share >= 0 && s.motorcycle_share >= 0 && s.truck_share + s.motorcycle_share <= 1, s,
         "truck_share", "truck and motorcycle shares must be >= 0 and sum to at most 1");
   Check(std::isfinite(s.min_headway_s) && s.min_headway_s > 0, s, "min_headway_s",
-        "must be positive, got " + Num(s.min_headway_s));
+        "must be positive, got " + FormatNumber(s.min_headway_s));
   // Demand above 1 / min_headway per lane cannot be produced by the arrival process.
   Check(s.mainline_inflow * s.min_headway_s < 3600.0, s, "mainline_inflow",
         "exceeds 3600 / min_headway_s veh/h");
@@ -145,7 +140,8 @@ void Validate(const ScenarioSpec& s) {
   if (s.bottleneck) {
     const BottleneckSpec& b = *s.bottleneck;
     Check(b.s_begin >= 0 && b.s_begin < b.s_end && b.s_end <= s.road.length, s, "bottleneck",
-          "[" + Num(b.s_begin) + ", " + Num(b.s_end) + "] m must lie inside the road");
+          "[" + FormatNumber(b.s_begin) + ", " + FormatNumber(b.s_end) +
+              "] m must lie inside the road");
     Check(std::isfinite(b.speed) && b.speed > 0, s, "bottleneck.speed", "must be positive");
     Check(b.wave_amplitude >= 0 && b.wave_amplitude < b.speed, s, "bottleneck.wave_amplitude",
           "must be in [0, speed)");

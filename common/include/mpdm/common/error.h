@@ -35,6 +35,13 @@ class FileError : public InputError {
 void CheckArgument(bool ok, std::string_view name, std::string_view reason);
 [[noreturn]] void ThrowInvalidArgument(std::string_view name, std::string_view reason);
 
+// A number as an error message shows it (iostream's default format, e.g. "1.5", "nan").
+std::string FormatNumber(double v);
+// Throw std::invalid_argument("NAME: must be positive and finite, got V") (resp. non-negative)
+// unless the value qualifies; nothing is formatted when it does.
+void CheckPositive(double value, std::string_view name);
+void CheckNonNegative(double value, std::string_view name);
+
 }  // namespace mpdm
 
 // CheckArgument that builds its message only on failure: for checks on hot paths (constructors
