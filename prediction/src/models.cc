@@ -133,6 +133,18 @@ std::unique_ptr<BehaviorNet<T>> MakeBehaviorNet(std::string_view kind,
 }
 
 template <typename T>
+void BehaviorNet<T>::CheckBackward(const nn::Matrix<T>& dlogits, int targets, bool training,
+                                   bool* forward_done) const {
+  if (!training) throw std::logic_error(kind() + ": Backward in inference mode");
+  if (!*forward_done) throw std::logic_error(kind() + ": Backward without a Forward");
+  *forward_done = false;
+  MPDM_CHECK_ARGUMENT(dlogits.rows() == targets && dlogits.cols() == config_.classes, "dlogits",
+                      "is " + std::to_string(dlogits.rows()) + " x " +
+                          std::to_string(dlogits.cols()) + ", expected " + std::to_string(targets) +
+                          " x " + std::to_string(config_.classes));
+}
+
+template <typename T>
 std::unique_ptr<BehaviorNet<T>> BehaviorNet<T>::Clone() const {
   std::unique_ptr<BehaviorNet<T>> copy = MakeBehaviorNet<T>(kind(), config_, 0);
   copy->parameters().CopyValuesFrom(params_);

@@ -162,14 +162,8 @@ void Vbin<T>::Forward(const BehaviorBatch& batch, nn::Matrix<T>& logits) {
 
 template <typename T>
 void Vbin<T>::Backward(const nn::Matrix<T>& dlogits) {
-  if (!training_) throw std::logic_error("vbin: Backward in inference mode");
-  if (!forward_done_) throw std::logic_error("vbin: Backward without a Forward");
-  forward_done_ = false;
+  this->CheckBackward(dlogits, targets_, training_, &forward_done_);
   const BehaviorNetConfig& c = this->config();
-  MPDM_CHECK_ARGUMENT(dlogits.rows() == targets_ && dlogits.cols() == c.classes, "dlogits",
-                      "is " + std::to_string(dlogits.rows()) + " x " +
-                          std::to_string(dlogits.cols()) + ", expected " +
-                          std::to_string(targets_) + " x " + std::to_string(c.classes));
   if (targets_ == 0) return;
   const int r = c.encoding, k = c.neighbors;
 

@@ -76,14 +76,7 @@ void Vlstm<T>::Forward(const BehaviorBatch& batch, nn::Matrix<T>& logits) {
 
 template <typename T>
 void Vlstm<T>::Backward(const nn::Matrix<T>& dlogits) {
-  if (!training_) throw std::logic_error("vlstm: Backward in inference mode");
-  if (!forward_done_) throw std::logic_error("vlstm: Backward without a Forward");
-  forward_done_ = false;
-  const BehaviorNetConfig& c = this->config();
-  MPDM_CHECK_ARGUMENT(dlogits.rows() == targets_ && dlogits.cols() == c.classes, "dlogits",
-                      "is " + std::to_string(dlogits.rows()) + " x " +
-                          std::to_string(dlogits.cols()) + ", expected " +
-                          std::to_string(targets_) + " x " + std::to_string(c.classes));
+  this->CheckBackward(dlogits, targets_, training_, &forward_done_);
   if (targets_ == 0) return;
   fc5_.Backward(dlogits, &g4_);
   relu4_.Backward(g4_, g4_);

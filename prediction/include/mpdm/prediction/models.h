@@ -97,6 +97,10 @@ class BehaviorNet {
 
  protected:
   explicit BehaviorNet(const BehaviorNetConfig& config) : config_(config) { CheckConfig(config); }
+  // The contract every Backward checks first: training mode, one Backward per Forward (it clears
+  // *forward_done), dlogits of the last Forward's targets x classes.
+  void CheckBackward(const nn::Matrix<T>& dlogits, int targets, bool training,
+                     bool* forward_done) const;
   nn::ParameterSet<T> params_;  // the derived class registers its layers' parameters here
 
  private:
