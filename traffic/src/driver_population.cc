@@ -101,9 +101,12 @@ Distribution Distribution::Constant(double v) {
   return d;
 }
 
-Distribution Distribution::Normal(double mean, double stddev, double min, double max) {
+namespace {
+
+Distribution Truncated(Distribution::Kind kind, double mean, double stddev, double min,
+                       double max) {
   Distribution d;
-  d.kind = Kind::kNormal;
+  d.kind = kind;
   d.mean = mean;
   d.stddev = stddev;
   d.min = min;
@@ -112,15 +115,14 @@ Distribution Distribution::Normal(double mean, double stddev, double min, double
   return d;
 }
 
+}  // namespace
+
+Distribution Distribution::Normal(double mean, double stddev, double min, double max) {
+  return Truncated(Kind::kNormal, mean, stddev, min, max);
+}
+
 Distribution Distribution::LogNormal(double mean, double stddev, double min, double max) {
-  Distribution d;
-  d.kind = Kind::kLogNormal;
-  d.mean = mean;
-  d.stddev = stddev;
-  d.min = min;
-  d.max = max;
-  CheckDistribution(d);
-  return d;
+  return Truncated(Kind::kLogNormal, mean, stddev, min, max);
 }
 
 double Distribution::Sample(std::mt19937_64& rng) const {
