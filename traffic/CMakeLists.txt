@@ -10,6 +10,7 @@ mpdm_add_library(traffic
     src/validation.cc
     src/scenario.cc
     src/human_driver.cc
+    src/traffic_simulation.cc
     src/generator.cc
   DEPS mpdm::policies mpdm::common nlohmann_json::nlohmann_json
   PRIVATE_DEPS Ceres::ceres)
