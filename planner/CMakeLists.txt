@@ -1,0 +1,20 @@
+# planner: MPDM seeded by behaviour prediction (the decision layer an AV stack links).
+mpdm_add_library(planner
+  SOURCES src/config.cc src/reward.cc src/scenario_sampler.cc src/worker_pool.cc src/planner.cc
+          src/scene_io.cc
+  DEPS mpdm::policies mpdm::prediction nlohmann_json::nlohmann_json
+  PRIVATE_DEPS Threads::Threads)
+
+mpdm_add_test(planner_test
+  SOURCES src/config_test.cc src/reward_test.cc src/scenario_sampler_test.cc
+          src/worker_pool_test.cc src/planner_test.cc
+  DEPS mpdm::planner)
+target_include_directories(planner_test PRIVATE src)
+target_compile_definitions(planner_test PRIVATE
+  MPDM_PLANNER_CONFIG_FILE="${CMAKE_CURRENT_SOURCE_DIR}/data/planner.json")
+
+mpdm_add_benchmark(planner_benchmark SOURCES src/planner_benchmark.cc DEPS mpdm::planner)
+if(TARGET planner_benchmark)
+  target_include_directories(planner_benchmark PRIVATE src)
+  target_compile_definitions(planner_benchmark PRIVATE MPDM_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+endif()
