@@ -1,0 +1,6 @@
+# evaluation: closed-loop runs of an ego (MPDM planner or rule-based) in calibrated traffic.
+mpdm_add_library(evaluation
+  SOURCES src/closed_loop.cc
+  DEPS mpdm::planner mpdm::traffic nlohmann_json::nlohmann_json)
+
+mpdm_add_test(evaluation_test SOURCES src/closed_loop_test.cc DEPS mpdm::evaluation)

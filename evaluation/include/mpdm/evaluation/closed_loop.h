@@ -1,0 +1,129 @@
+#pragma once
+// Closed-loop evaluation: an ego driven by the MPDM planner (or by a rule-based IDM + MOBIL
+// driver) inside the calibrated traffic of traffic/, re-planning at 10 Hz, scored on safety,
+// progress and comfort. One episode = one traffic seed; episodes are independent, so a large
+// evaluation can be split into shards and the per-episode results merged.
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "mpdm/forward_sim/simulator.h"
+#include "mpdm/planner/planner.h"
+#include "mpdm/traffic/scenario.h"
+
+namespace mpdm {
+
+// "mpdm" (the planner with the given predictor) or "rule" (IDM + MOBIL, the traffic's own
+// human-driver model with nominal parameters, no planner).
+struct ClosedLoopOptions {
+  std::string scenario = "us101-dense";
+  std::string ego = "mpdm";      // "mpdm" or "rule"
+  std::string predictor = "cv";  // for "mpdm": "cv" or a model file (LoadBehaviorPredictor)
+  std::string label;             // how reports name this ego ("" = ego / predictor file stem)
+  PlannerConfig planner;
+  double episode_seconds = 60.0;    // s of ego driving
+  double warmup_seconds = 120.0;    // s of traffic before the ego is chosen
+  double road_extension = 2200.0;   // m of plain main lanes added downstream of the scenario's
+                                    // section, so that 60 s of driving stays on the road
+  double ego_start_s = 150.0;       // the ego is the main-lane vehicle nearest this s
+  double desired_speed = 0.0;       // m/s; 0: the scenario's free-flow speed
+  double planning_deadline = 0.08;  // s per cycle (the cycle is 0.1 s)
+  double sensing_range = 150.0;     // m along the road: vehicles the planner is told about
+  double hard_brake = 3.0;          // m/s^2: a hard brake is a deceleration beyond this
+  std::uint64_t seed = 1;           // episode k runs traffic seed seed * 1000 + k
+};
+
+// Throws std::invalid_argument naming the bad field.
+void Validate(const ClosedLoopOptions& options);
+
+struct EpisodeMetrics {
+  std::string scenario, ego;
+  int episode = 0;
+  std::uint64_t traffic_seed = 0;
+  std::int64_t ego_id = 0;
+  double duration_s = 0;        // driven (less than episode_seconds if the ego left the road)
+  int collisions = 0;           // the ego's box started to overlap another's
+  int at_fault_collisions = 0;  // ... and the ego hit it from behind or moved into it
+  double min_ttc = 0;           // s, to the ego's leader (+inf: never closing)
+  int ego_hard_brakes = 0;      // entries into a deceleration beyond hard_brake
+  int others_hard_brakes = 0;   // the same, of the ego's followers
+  double distance_m = 0;        // along the road
+  double mean_speed = 0;        // m/s
+  int lane_changes = 0;         // completed changes between lanes
+  double rms_jerk = 0;          // m/s^3
+  int cycles = 0, fallbacks = 0, deadline_hits = 0;
+  double planning_ms_mean = 0, planning_ms_max = 0;
+  std::vector<double> planning_ms;  // every cycle (for percentiles when merging)
+};
+
+// What the renderer of a demo needs at each 0.1 s step.
+struct ClosedLoopFrame {
+  double t = 0;  // s since the ego took over
+  const World* world = nullptr;
+  std::size_t ego = 0;                 // index in world
+  const Decision* decision = nullptr;  // the latest decision (null for the rule ego)
+};
+using FrameCallback = std::function<void(const ClosedLoopFrame&)>;
+
+// The at-fault rule for a collision of the ego with `other`: the ego ran into it from behind
+// (the other's centre ahead of the ego's along the road), or it moved sideways into a vehicle
+// beside or behind it (lateral speed towards the other above 0.2 m/s). Being rear-ended while
+// keeping the lane is not the ego's fault.
+bool EgoAtFault(const World& world, std::size_t ego, std::size_t other);
+
+// Runs episode `k`. Throws SimulationError / PlanningInputError on a broken simulation (named).
+EpisodeMetrics RunEpisode(const ClosedLoopOptions& options, int k,
+                          const FrameCallback& on_frame = {});
+
+struct ClosedLoopSummary {
+  std::string scenario, ego;
+  int episodes = 0;
+  double hours = 0;  // of ego driving
+  int collisions = 0, at_fault_collisions = 0;
+  int episodes_with_collision = 0;
+  double min_ttc = 0;     // over all episodes
+  double min_ttc_p5 = 0;  // 5th percentile of the episodes' minimum TTC
+  double ego_hard_brakes_per_min = 0, others_hard_brakes_per_min = 0;
+  double mean_speed = 0;  // distance-weighted: total distance / total time
+  double lane_changes_per_min = 0;
+  double rms_jerk = 0;  // over all steps
+  double planning_ms_mean = 0, planning_ms_p99 = 0, planning_ms_max = 0;
+  int fallbacks = 0, deadline_hits = 0, cycles = 0;
+};
+
+// Aggregates episodes (any order, from any number of shards).
+ClosedLoopSummary Summarize(const std::vector<EpisodeMetrics>& episodes);
+
+nlohmann::json ToJson(const EpisodeMetrics& m);
+EpisodeMetrics EpisodeMetricsFromJson(const nlohmann::json& j);  // InputError naming the field
+nlohmann::json ToJson(const ClosedLoopSummary& s);
+
+// The planner-driven ego as a Driver: re-plans every 0.1 s with histories it records itself and
+// executes the decision (MakeDecisionDriver), keeping the executing driver while the decision
+// stays the same. Not clonable (it owns the planner): Clone throws std::logic_error.
+class PlannerEgoDriver : public Driver {
+ public:
+  PlannerEgoDriver(std::unique_ptr<MpdmPlanner> planner, const Road* road, double desired_speed,
+                   RoutePreference route, double deadline_s, double sensing_range);
+  ~PlannerEgoDriver() override;
+  Control Act(const World& world, std::size_t self, double t) override;
+  std::unique_ptr<Driver> Clone() const override;
+  std::string name() const override { return "mpdm"; }
+
+  const Decision* last_decision() const;
+  int cycles() const;
+  int fallbacks() const;
+  int deadline_hits() const;
+  const std::vector<double>& planning_ms() const;
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace mpdm

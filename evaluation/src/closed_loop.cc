@@ -1,0 +1,416 @@
+#include "mpdm/evaluation/closed_loop.h"
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <limits>
+#include <map>
+#include <set>
+
+#include <nlohmann/json.hpp>
+
+#include "mpdm/common/error.h"
+#include "mpdm/common/units.h"
+#include "mpdm/forward_sim/collision.h"
+#include "mpdm/traffic/human_driver.h"
+#include "mpdm/traffic/traffic_simulation.h"
+
+namespace mpdm {
+namespace {
+
+constexpr double kDt = kNgsimFrameSeconds;
+constexpr std::size_t kHistory = 20;
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const std::size_t lo = static_cast<std::size_t>(std::floor(pos));
+  const std::size_t hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
+
+// The scenario with plain main lanes added downstream (ramps, the bottleneck and the lanes of
+// the original section stay where they are).
+ScenarioSpec ExtendedScenario(const ClosedLoopOptions& o) {
+  ScenarioSpec spec = MakeScenario(o.scenario);
+  spec.road.length += o.road_extension;
+  return spec;
+}
+
+HumanDriverParams RuleEgoParams(double desired_speed) {
+  HumanDriverParams p;
+  p.policy.idm.v0 = desired_speed;
+  p.wander_amplitude_m = 0.0;
+  return p;
+}
+
+}  // namespace
+
+bool EgoAtFault(const World& world, std::size_t ego, std::size_t other) {
+  const RoadPose& e = world.vehicle(ego).pose;
+  const RoadPose& o = world.vehicle(other).pose;
+  if (o.s > e.s) return true;
+  const double towards = (o.d - e.d) * e.v_lat;
+  return towards > 0 && std::abs(e.v_lat) > 0.2;
+}
+
+void Validate(const ClosedLoopOptions& o) {
+  CheckArgument(o.ego == "mpdm" || o.ego == "rule", "ClosedLoopOptions::ego",
+                "must be mpdm or rule, got '" + o.ego + "'");
+  CheckPositive(o.episode_seconds, "ClosedLoopOptions::episode_seconds");
+  CheckNonNegative(o.warmup_seconds, "ClosedLoopOptions::warmup_seconds");
+  CheckNonNegative(o.road_extension, "ClosedLoopOptions::road_extension");
+  CheckNonNegative(o.ego_start_s, "ClosedLoopOptions::ego_start_s");
+  CheckNonNegative(o.desired_speed, "ClosedLoopOptions::desired_speed");
+  CheckPositive(o.planning_deadline, "ClosedLoopOptions::planning_deadline");
+  CheckPositive(o.sensing_range, "ClosedLoopOptions::sensing_range");
+  CheckPositive(o.hard_brake, "ClosedLoopOptions::hard_brake");
+  Validate(o.planner);
+  MakeScenario(o.scenario);  // InputError naming the known scenarios
+}
+
+// ---------------------------------------------------------------------------------------------
+
+struct PlannerEgoDriver::State {
+  std::unique_ptr<MpdmPlanner> planner;
+  const Road* road = nullptr;
+  double desired_speed = 0;
+  RoutePreference route;
+  double deadline_s = 0;
+  double sensing_range = 0;
+  std::map<std::int64_t, std::deque<VehicleState>> history;
+  std::optional<Decision> decision;
+  std::unique_ptr<Driver> executing;
+  std::vector<double> planning_ms;
+  int fallbacks = 0, deadline_hits = 0;
+  double last_t = -1;
+};
+
+PlannerEgoDriver::PlannerEgoDriver(std::unique_ptr<MpdmPlanner> planner, const Road* road,
+                                   double desired_speed, RoutePreference route, double deadline_s,
+                                   double sensing_range)
+    : state_(std::make_unique<State>()) {
+  CheckArgument(planner != nullptr && road != nullptr, "PlannerEgoDriver",
+                "planner and road must not be null");
+  state_->planner = std::move(planner);
+  state_->planner->Init(road);
+  state_->road = road;
+  state_->desired_speed = desired_speed;
+  state_->route = route;
+  state_->deadline_s = deadline_s;
+  state_->sensing_range = sensing_range;
+}
+
+PlannerEgoDriver::~PlannerEgoDriver() = default;
+
+std::unique_ptr<Driver> PlannerEgoDriver::Clone() const {
+  throw std::logic_error("PlannerEgoDriver owns its planner and is not cloned");
+}
+
+const Decision* PlannerEgoDriver::last_decision() const {
+  return state_->decision ? &*state_->decision : nullptr;
+}
+int PlannerEgoDriver::cycles() const { return static_cast<int>(state_->planning_ms.size()); }
+int PlannerEgoDriver::fallbacks() const { return state_->fallbacks; }
+int PlannerEgoDriver::deadline_hits() const { return state_->deadline_hits; }
+const std::vector<double>& PlannerEgoDriver::planning_ms() const { return state_->planning_ms; }
+
+Control PlannerEgoDriver::Act(const World& world, std::size_t self, double t) {
+  State& st = *state_;
+  if (t > st.last_t) {
+    st.last_t = t;
+    // What a tracker would report: everyone within sensing range, with up to 2 s of history.
+    const World::Vehicle& ego = world.vehicle(self);
+    std::set<std::int64_t> seen;
+    PlanningInput in;
+    in.stamp = t;
+    in.desired_speed = st.desired_speed;
+    in.route = st.route;
+    for (std::size_t i = 0; i < world.size(); ++i) {
+      const World::Vehicle& v = world.vehicle(i);
+      if (i != self && std::abs(v.pose.s - ego.pose.s) > st.sensing_range) continue;
+      seen.insert(v.id);
+      std::deque<VehicleState>& h = st.history[v.id];
+      h.push_back(v.state);
+      if (h.size() > kHistory) h.pop_front();
+      TrackedVehicle tracked{v.id, v.shape, {h.begin(), h.end()}};
+      if (i == self) {
+        in.ego = std::move(tracked);
+      } else {
+        in.vehicles.push_back(std::move(tracked));
+      }
+    }
+    std::erase_if(st.history, [&](const auto& kv) { return !seen.contains(kv.first); });
+    if (st.decision) in.previous = PreviousDecision{st.decision->policy, st.decision->target_lane};
+
+    Decision d = st.planner->RunOnce(in, Deadline::In(st.deadline_s));
+    st.planning_ms.push_back(1e3 * d.planning_seconds);
+    st.fallbacks += d.fallback ? 1 : 0;
+    st.deadline_hits += d.deadline_hit ? 1 : 0;
+    const bool same = st.decision && st.decision->policy == d.policy &&
+                      st.decision->fallback == d.fallback && st.executing;
+    if (!same) {
+      st.executing = MakeDecisionDriver(st.planner->config(), d, st.desired_speed, ego.state.speed);
+    }
+    st.decision = std::move(d);
+  }
+  return st.executing->Act(world, self, t);
+}
+
+// ---------------------------------------------------------------------------------------------
+
+EpisodeMetrics RunEpisode(const ClosedLoopOptions& o, int k, const FrameCallback& on_frame) {
+  Validate(o);
+  const ScenarioSpec spec = ExtendedScenario(o);
+  EpisodeMetrics m;
+  m.scenario = o.scenario;
+  m.ego = o.label.empty() ? (o.ego == "rule" ? "rule" : "mpdm-" + o.predictor) : o.label;
+  m.episode = k;
+  m.traffic_seed = o.seed * 1000 + static_cast<std::uint64_t>(k);
+  TrafficSimulation traffic(spec, m.traffic_seed, DefaultPopulation());
+  TrafficCounters counters;
+  const long warmup_steps = std::lround(o.warmup_seconds / kDt);
+  for (long s = 0; s < warmup_steps; ++s) traffic.Step(counters);
+
+  // The ego: the main-lane vehicle nearest ego_start_s (a car, not a truck or motorcycle).
+  const World& world0 = traffic.world();
+  int best = -1;
+  for (std::size_t i = 0; i < world0.size(); ++i) {
+    const World::Vehicle& v = world0.vehicle(i);
+    if (!traffic.road().IsMain(v.pose.lane_id)) continue;
+    if (traffic.vehicle_class(v.id) != VehicleClass::kAuto) continue;
+    if (best < 0 ||
+        std::abs(v.pose.s - o.ego_start_s) <
+            std::abs(world0.vehicle(static_cast<std::size_t>(best)).pose.s - o.ego_start_s)) {
+      best = static_cast<int>(i);
+    }
+  }
+  if (best < 0) throw InputError(o.scenario + ": no vehicle on the main lanes after the warm-up");
+  m.ego_id = world0.vehicle(static_cast<std::size_t>(best)).id;
+  const double desired = o.desired_speed > 0 ? o.desired_speed : spec.free_flow_speed;
+
+  PlannerEgoDriver* planner_ego = nullptr;
+  if (o.ego == "rule") {
+    traffic.SetDriver(m.ego_id,
+                      std::make_unique<HumanDriver>(RuleEgoParams(desired), HumanRoute{}));
+  } else {
+    auto planner = std::make_unique<MpdmPlanner>(o.planner, LoadBehaviorPredictor(o.predictor));
+    auto driver =
+        std::make_unique<PlannerEgoDriver>(std::move(planner), &traffic.road(), desired,
+                                           RoutePreference{}, o.planning_deadline, o.sensing_range);
+    planner_ego = driver.get();
+    traffic.SetDriver(m.ego_id, std::move(driver));
+  }
+
+  const long steps = std::lround(o.episode_seconds / kDt);
+  double s0 =
+      traffic.world().vehicle(static_cast<std::size_t>(traffic.world().IndexOf(m.ego_id))).pose.s;
+  double prev_accel = 0, jerk2 = 0;
+  bool ego_braking = false;
+  std::set<std::int64_t> followers_braking;
+  int lane = 0;
+  m.min_ttc = std::numeric_limits<double>::infinity();
+  long driven = 0;
+  for (long step = 0; step < steps; ++step) {
+    traffic.Step(counters);
+    const World& w = traffic.world();
+    const int idx = w.IndexOf(m.ego_id);
+    if (idx < 0) break;  // left the road at the downstream end
+    const std::size_t ego = static_cast<std::size_t>(idx);
+    const World::Vehicle& e = w.vehicle(ego);
+    ++driven;
+    m.distance_m = e.pose.s - s0;
+    const double jerk = step == 0 ? 0.0 : (e.state.accel - prev_accel) / kDt;
+    prev_accel = e.state.accel;
+    jerk2 += jerk * jerk;
+    const bool braking = e.state.accel < -o.hard_brake;
+    if (braking && !ego_braking) ++m.ego_hard_brakes;
+    ego_braking = braking;
+    m.min_ttc = std::min(m.min_ttc, TimeToCollision(w, ego));
+    std::set<std::int64_t> now_braking;
+    for (const int l : {e.pose.lane_id, e.pose.other_lane_id}) {
+      if (l == 0) continue;
+      const Neighbor f = w.Follower(ego, l);
+      if (!f.exists()) continue;
+      const World::Vehicle& fv = w.vehicle(static_cast<std::size_t>(f.index));
+      if (fv.state.accel < -o.hard_brake) {
+        now_braking.insert(fv.id);
+        if (!followers_braking.contains(fv.id)) ++m.others_hard_brakes;
+      }
+    }
+    followers_braking = std::move(now_braking);
+    if (e.pose.lane_id != 0) {
+      if (lane != 0 && e.pose.lane_id != lane) ++m.lane_changes;
+      lane = e.pose.lane_id;
+    }
+    for (const auto& [a, b] : traffic.new_collisions()) {
+      if (a != m.ego_id && b != m.ego_id) continue;
+      ++m.collisions;
+      const int other = w.IndexOf(a == m.ego_id ? b : a);
+      if (other >= 0 && EgoAtFault(w, ego, static_cast<std::size_t>(other))) {
+        ++m.at_fault_collisions;
+      }
+    }
+    if (on_frame) {
+      on_frame({static_cast<double>(step + 1) * kDt, &w, ego,
+                planner_ego != nullptr ? planner_ego->last_decision() : nullptr});
+    }
+  }
+  m.duration_s = static_cast<double>(driven) * kDt;
+  m.mean_speed = m.duration_s > 0 ? m.distance_m / m.duration_s : 0.0;
+  m.rms_jerk = driven > 0 ? std::sqrt(jerk2 / static_cast<double>(driven)) : 0.0;
+  if (planner_ego != nullptr) {
+    m.planning_ms = planner_ego->planning_ms();
+    m.cycles = planner_ego->cycles();
+    m.fallbacks = planner_ego->fallbacks();
+    m.deadline_hits = planner_ego->deadline_hits();
+    for (const double v : m.planning_ms) {
+      m.planning_ms_mean += v;
+      m.planning_ms_max = std::max(m.planning_ms_max, v);
+    }
+    if (!m.planning_ms.empty()) m.planning_ms_mean /= static_cast<double>(m.planning_ms.size());
+  }
+  return m;
+}
+
+ClosedLoopSummary Summarize(const std::vector<EpisodeMetrics>& episodes) {
+  ClosedLoopSummary s;
+  s.episodes = static_cast<int>(episodes.size());
+  if (episodes.empty()) return s;
+  std::set<std::string> scenarios, egos;
+  double seconds = 0, distance = 0, jerk2 = 0, steps = 0;
+  double ego_brakes = 0, other_brakes = 0, changes = 0;
+  std::vector<double> ttc, planning;
+  s.min_ttc = std::numeric_limits<double>::infinity();
+  for (const EpisodeMetrics& e : episodes) {
+    scenarios.insert(e.scenario);
+    egos.insert(e.ego);
+    seconds += e.duration_s;
+    distance += e.distance_m;
+    const double n = e.duration_s / kDt;
+    steps += n;
+    jerk2 += e.rms_jerk * e.rms_jerk * n;
+    s.collisions += e.collisions;
+    s.at_fault_collisions += e.at_fault_collisions;
+    s.episodes_with_collision += e.collisions > 0 ? 1 : 0;
+    s.min_ttc = std::min(s.min_ttc, e.min_ttc);
+    ttc.push_back(e.min_ttc);
+    ego_brakes += e.ego_hard_brakes;
+    other_brakes += e.others_hard_brakes;
+    changes += e.lane_changes;
+    s.fallbacks += e.fallbacks;
+    s.deadline_hits += e.deadline_hits;
+    s.cycles += e.cycles;
+    planning.insert(planning.end(), e.planning_ms.begin(), e.planning_ms.end());
+    s.planning_ms_max = std::max(s.planning_ms_max, e.planning_ms_max);
+  }
+  const auto join = [](const std::set<std::string>& v) {
+    std::string out;
+    for (const std::string& x : v) out += (out.empty() ? "" : ",") + x;
+    return out;
+  };
+  s.scenario = join(scenarios);
+  s.ego = join(egos);
+  s.hours = seconds / 3600.0;
+  const double minutes = std::max(seconds / 60.0, 1e-9);
+  s.ego_hard_brakes_per_min = ego_brakes / minutes;
+  s.others_hard_brakes_per_min = other_brakes / minutes;
+  s.lane_changes_per_min = changes / minutes;
+  s.mean_speed = seconds > 0 ? distance / seconds : 0.0;
+  s.rms_jerk = steps > 0 ? std::sqrt(jerk2 / steps) : 0.0;
+  s.min_ttc_p5 = Percentile(ttc, 0.05);
+  if (!planning.empty()) {
+    double sum = 0;
+    for (const double v : planning) sum += v;
+    s.planning_ms_mean = sum / static_cast<double>(planning.size());
+    s.planning_ms_p99 = Percentile(planning, 0.99);
+  }
+  return s;
+}
+
+namespace {
+nlohmann::json Finite(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+double FromFinite(const nlohmann::json& j) {
+  return j.is_null() ? std::numeric_limits<double>::infinity() : j.get<double>();
+}
+}  // namespace
+
+nlohmann::json ToJson(const EpisodeMetrics& m) {
+  return {{"scenario", m.scenario},
+          {"ego", m.ego},
+          {"episode", m.episode},
+          {"traffic_seed", m.traffic_seed},
+          {"ego_id", m.ego_id},
+          {"duration_s", m.duration_s},
+          {"collisions", m.collisions},
+          {"at_fault_collisions", m.at_fault_collisions},
+          {"min_ttc_s", Finite(m.min_ttc)},
+          {"ego_hard_brakes", m.ego_hard_brakes},
+          {"others_hard_brakes", m.others_hard_brakes},
+          {"distance_m", m.distance_m},
+          {"mean_speed", m.mean_speed},
+          {"lane_changes", m.lane_changes},
+          {"rms_jerk", m.rms_jerk},
+          {"cycles", m.cycles},
+          {"fallbacks", m.fallbacks},
+          {"deadline_hits", m.deadline_hits},
+          {"planning_ms_mean", m.planning_ms_mean},
+          {"planning_ms_max", m.planning_ms_max},
+          {"planning_ms", m.planning_ms}};
+}
+
+EpisodeMetrics EpisodeMetricsFromJson(const nlohmann::json& j) {
+  EpisodeMetrics m;
+  try {
+    m.scenario = j.at("scenario").get<std::string>();
+    m.ego = j.at("ego").get<std::string>();
+    m.episode = j.at("episode").get<int>();
+    m.traffic_seed = j.at("traffic_seed").get<std::uint64_t>();
+    m.ego_id = j.at("ego_id").get<std::int64_t>();
+    m.duration_s = j.at("duration_s").get<double>();
+    m.collisions = j.at("collisions").get<int>();
+    m.at_fault_collisions = j.at("at_fault_collisions").get<int>();
+    m.min_ttc = FromFinite(j.at("min_ttc_s"));
+    m.ego_hard_brakes = j.at("ego_hard_brakes").get<int>();
+    m.others_hard_brakes = j.at("others_hard_brakes").get<int>();
+    m.distance_m = j.at("distance_m").get<double>();
+    m.mean_speed = j.at("mean_speed").get<double>();
+    m.lane_changes = j.at("lane_changes").get<int>();
+    m.rms_jerk = j.at("rms_jerk").get<double>();
+    m.cycles = j.at("cycles").get<int>();
+    m.fallbacks = j.at("fallbacks").get<int>();
+    m.deadline_hits = j.at("deadline_hits").get<int>();
+    m.planning_ms_mean = j.at("planning_ms_mean").get<double>();
+    m.planning_ms_max = j.at("planning_ms_max").get<double>();
+    m.planning_ms = j.at("planning_ms").get<std::vector<double>>();
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(std::string("episode metrics: ") + e.what());
+  }
+  return m;
+}
+
+nlohmann::json ToJson(const ClosedLoopSummary& s) {
+  return {{"scenario", s.scenario},
+          {"ego", s.ego},
+          {"episodes", s.episodes},
+          {"hours", s.hours},
+          {"collisions", s.collisions},
+          {"at_fault_collisions", s.at_fault_collisions},
+          {"episodes_with_collision", s.episodes_with_collision},
+          {"min_ttc_s", Finite(s.min_ttc)},
+          {"min_ttc_p5_s", Finite(s.min_ttc_p5)},
+          {"ego_hard_brakes_per_min", s.ego_hard_brakes_per_min},
+          {"others_hard_brakes_per_min", s.others_hard_brakes_per_min},
+          {"mean_speed", s.mean_speed},
+          {"lane_changes_per_min", s.lane_changes_per_min},
+          {"rms_jerk", s.rms_jerk},
+          {"planning_ms_mean", s.planning_ms_mean},
+          {"planning_ms_p99", s.planning_ms_p99},
+          {"planning_ms_max", s.planning_ms_max},
+          {"cycles", s.cycles},
+          {"fallbacks", s.fallbacks},
+          {"deadline_hits", s.deadline_hits}};
+}
+
+}  // namespace mpdm
