@@ -1,0 +1,34 @@
+#include "node_base.h"
+
+#include "mpdm/common/error.h"
+
+namespace mpdm::dds::internal {
+
+double Now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+NodeBase::NodeBase(const NodeOptions& options)
+    : options_(options),
+      participant_(options.domain),
+      stop_condition_(participant_),
+      waitset_(participant_) {
+  CheckPositive(options.state_deadline_s, "state_deadline_s");
+  waitset_.Attach(stop_condition_.handle(), kStopToken);
+  next_log_ = Now() + options.log_interval_s;
+}
+
+void NodeBase::Stop() {
+  stop_.store(true, std::memory_order_release);
+  stop_condition_.Trigger();
+}
+
+bool NodeBase::SleepUntil(double until, const std::function<void()>& on_wake) const {
+  for (double now = Now(); !stopped() && now < until; now = Now()) {
+    // Attached readers wake the wait early: loop until the time.
+    if (!waitset_.Wait(until - now).empty() && on_wake) on_wake();
+  }
+  return !stopped();
+}
+
+}  // namespace mpdm::dds::internal

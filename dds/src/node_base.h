@@ -1,0 +1,57 @@
+#pragma once
+// What every node has: a participant, a stop guard condition and a clock (private to dds/).
+
+#include <atomic>
+#include <chrono>
+#include <functional>
+#include <string>
+
+#include "mpdm/dds/entities.h"
+#include "mpdm/dds/nodes.h"
+
+namespace mpdm::dds::internal {
+
+// Wait-set tokens.
+inline constexpr dds_attach_t kStopToken = 1;
+
+// Seconds on the steady clock (receive times, cycle timing).
+double Now();
+
+class NodeBase {
+ public:
+  explicit NodeBase(const NodeOptions& options);
+
+  // Thread-safe.
+  void Stop();
+  bool stopped() const { return stop_.load(std::memory_order_acquire); }
+
+  // Sleeps until Now() >= until or Stop(); false when stopped. `on_wake` runs after every wake-up
+  // of the wait set (it must consume what woke it, e.g. take a reader's samples).
+  bool SleepUntil(double until, const std::function<void()>& on_wake = {}) const;
+
+  // Calls options.log with the line at most once per log_interval_s; `make` builds the line only
+  // then.
+  template <class F>
+  void MaybeLog(double now, F&& make) {
+    if (!options_.log || options_.log_interval_s <= 0 || now < next_log_) return;
+    next_log_ = now + options_.log_interval_s;
+    options_.log(make());
+  }
+  void Log(const std::string& line) const {
+    if (options_.log) options_.log(line);
+  }
+
+  const NodeOptions& options() const { return options_; }
+  const Participant& participant() const { return participant_; }
+  const WaitSet& waitset() const { return waitset_; }
+
+ private:
+  NodeOptions options_;
+  Participant participant_;
+  GuardCondition stop_condition_;
+  WaitSet waitset_;
+  std::atomic<bool> stop_{false};
+  double next_log_ = 0;
+};
+
+}  // namespace mpdm::dds::internal

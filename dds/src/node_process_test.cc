@@ -1,0 +1,238 @@
+// Fault tests of the DDS service at the process level: the real `mpdm node ...` binaries as child
+// processes on the loopback configuration, each test on its own domain, every wait bounded.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <thread>
+
+#include "mpdm/common/ngsim.h"
+#include "mpdm/common/recording.h"
+#include "mpdm/dds/convert.h"
+#include "mpdm/dds/entities.h"
+#include "mpdm/dds/topics.h"
+#include "mpdm/traffic/generator.h"
+#include "test_support.h"
+
+namespace mpdm::dds {
+namespace {
+
+using ::testing::HasSubstr;
+using Clock = std::chrono::steady_clock;
+using testing::Child;
+
+// A minute of generated traffic as an NGSIM file in a directory of this process (removed at
+// exit, with the children's logs), and its longest-lived vehicle as the ego.
+struct TestRecording {
+  TestRecording()
+      : dir(std::filesystem::temp_directory_path() /
+            ("mpdm_dds_node_test_" + std::to_string(getpid()))),
+        path((dir / "traffic.csv").string()) {
+    GeneratorOptions options;
+    options.minutes = 1.0;
+    options.warmup_s = 40.0;
+    options.seed = 3;
+    const GeneratedTraffic traffic = GenerateTraffic(MakeScenario("us101-free"), options);
+    std::filesystem::create_directories(dir);
+    WriteNgsimCsvFile(traffic.table, path);
+    std::size_t longest = 0;
+    for (const Track& t : LoadRecordings(path).front().tracks) {
+      if (t.points.size() > longest) {
+        longest = t.points.size();
+        ego = t.vehicle_id;
+      }
+    }
+  }
+  ~TestRecording() {
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);
+  }
+  TestRecording(const TestRecording&) = delete;
+  TestRecording& operator=(const TestRecording&) = delete;
+
+  std::filesystem::path dir;
+  std::string path;
+  std::int64_t ego = 0;
+};
+
+const TestRecording& Recorded() {
+  static const TestRecording rec;
+  return rec;
+}
+
+class NodeProcessTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { UseLoopbackConfigUnlessSet(); }
+
+  NodeProcessTest()
+      : domain_(testing::TestDomain(next_slot_++)),
+        participant_(domain_),
+        topic_(participant_, kPlannerDecisionTopic),
+        reader_(participant_, topic_, OutputQos(kNoDeadline)),
+        waitset_(participant_) {
+    waitset_.Attach(reader_.handle(), 1);
+    log_dir_ = std::filesystem::path(Recorded().path).parent_path();
+  }
+
+  std::string LogFile(const std::string& name) const {
+    const std::string test = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    const auto path = log_dir_ / (test + "_" + name + ".log");
+    std::filesystem::remove(path);
+    return path.string();
+  }
+  std::vector<std::string> Common() const {
+    return {"--domain", std::to_string(domain_), "--log-interval", "0.5"};
+  }
+  std::unique_ptr<Child> StartPlanner(const std::string& road) {
+    std::vector<std::string> args = {"node", "planner", "--model", "cv", "--road", road};
+    const auto common = Common();
+    args.insert(args.end(), common.begin(), common.end());
+    return std::make_unique<Child>(MPDM_BINARY, args, LogFile("planner"));
+  }
+  std::unique_ptr<Child> StartReplay() {
+    std::vector<std::string> args = {"node",          "replay", "--recording",
+                                     Recorded().path, "--ego",  std::to_string(Recorded().ego),
+                                     "--loop"};
+    const auto common = Common();
+    args.insert(args.end(), common.begin(), common.end());
+    return std::make_unique<Child>(MPDM_BINARY, args, LogFile("replay"));
+  }
+
+  // Receives decisions until `done` holds for one, at most timeout_s; returns that decision.
+  std::optional<ReceivedDecision> WaitFor(
+      double timeout_s, const std::function<bool(const ReceivedDecision&)>& done) {
+    const auto end = Clock::now() + std::chrono::duration<double>(timeout_s);
+    while (Clock::now() < end) {
+      waitset_.Wait(0.1);
+      const auto samples = reader_.Take();
+      for (std::size_t i = 0; i < samples.size(); ++i) {
+        if (!samples.valid(i)) continue;
+        ReceivedDecision d = FromMsg(samples.sample(i));
+        received_.push_back(d);
+        if (done(d)) return d;
+      }
+    }
+    return std::nullopt;
+  }
+  std::optional<ReceivedDecision> WaitForPlanned(double timeout_s) {
+    return WaitFor(timeout_s, [](const ReceivedDecision& d) { return !d.fallback; });
+  }
+
+  static inline int next_slot_ = 0;  // a fresh domain per test of this process
+  int domain_;
+  Participant participant_;
+  Topic<mpdm_msgs_PlannerDecision> topic_;
+  Reader<mpdm_msgs_PlannerDecision> reader_;
+  WaitSet waitset_;
+  std::filesystem::path log_dir_;
+  std::vector<ReceivedDecision> received_;
+};
+
+TEST_F(NodeProcessTest, PlannerPublishesDecisionsFromReplay) {
+  auto planner = StartPlanner(Recorded().path);
+  auto replay = StartReplay();
+  int planned = 0;
+  const auto fifth = WaitFor(20.0, [&](const ReceivedDecision& d) {
+    planned += d.fallback ? 0 : 1;
+    return planned >= 5;
+  });
+  ASSERT_TRUE(fifth.has_value()) << "planner log:\n"
+                                 << planner->Log() << "\nreplay log:\n"
+                                 << replay->Log();
+  EXPECT_EQ(fifth->ego_id, Recorded().ego);
+  EXPECT_TRUE(fifth->policy.has_value()) << fifth->policy_name;
+  EXPECT_FALSE(fifth->trajectory.empty());
+  EXPECT_GT(fifth->evaluations, 0u);
+  for (std::size_t i = 1; i < received_.size(); ++i) {
+    EXPECT_GT(received_[i].stamp, received_[i - 1].stamp) << "decision " << i;
+  }
+  // A clean stop on SIGTERM.
+  EXPECT_EQ(planner->Terminate(), 0) << planner->Log();
+  EXPECT_EQ(replay->Terminate(), 0) << replay->Log();
+  EXPECT_THAT(planner->Log(), HasSubstr("planner: cycles"));
+}
+
+TEST_F(NodeProcessTest, ReplayKilledAndRestartedThePlannerFallsBackThenResumes) {
+  auto planner = StartPlanner(Recorded().path);
+  auto replay = StartReplay();
+  ASSERT_TRUE(WaitForPlanned(20.0).has_value()) << planner->Log();
+  replay->Kill();
+  const auto fallback = WaitFor(5.0, [](const ReceivedDecision& d) { return d.fallback; });
+  ASSERT_TRUE(fallback.has_value()) << planner->Log();
+  EXPECT_THAT(fallback->fallback_reason, HasSubstr("stale"));
+  replay = StartReplay();
+  EXPECT_TRUE(WaitForPlanned(20.0).has_value()) << planner->Log();
+}
+
+TEST_F(NodeProcessTest, PlannerKilledAndRestartedIsRediscoveredAndResumes) {
+  auto planner = StartPlanner(Recorded().path);
+  auto replay = StartReplay();
+  ASSERT_TRUE(WaitForPlanned(20.0).has_value()) << planner->Log();
+  planner->Kill();
+  // Nothing but what was already in flight arrives from a dead planner.
+  WaitFor(0.5, [](const ReceivedDecision&) { return false; });
+  const std::size_t before = received_.size();
+  EXPECT_FALSE(WaitFor(1.0, [](const ReceivedDecision&) { return true; }).has_value());
+  EXPECT_EQ(received_.size(), before);
+  planner = StartPlanner(Recorded().path);
+  EXPECT_TRUE(WaitForPlanned(20.0).has_value()) << planner->Log();
+}
+
+// The test itself is the source: states on the synthetic road of a scenario, a few bad samples,
+// then the ego falls silent while the other vehicles go on.
+TEST_F(NodeProcessTest, StaleEgoGivesAFlaggedFallbackAndBadSamplesAreCounted) {
+  auto planner = StartPlanner("scenario:us101-free");
+  const Road road = Road::FromSpec(MakeScenario("us101-free").road);
+  const Topic<mpdm_msgs_EgoState> ego_topic(participant_, kEgoStateTopic);
+  const Topic<mpdm_msgs_TrackedVehicleState> vehicle_topic(participant_, kTrackedVehiclesTopic);
+  const Writer<mpdm_msgs_EgoState> ego_writer(participant_, ego_topic, StateQos());
+  const Writer<mpdm_msgs_TrackedVehicleState> vehicle_writer(participant_, vehicle_topic,
+                                                             StateQos());
+  const auto state = [&](std::int64_t id, int lane, double s0, double t) {
+    return testing::OnLane(road, id, lane, s0, 25.0, t);
+  };
+  const auto frame = [&](int k, bool with_ego) {
+    const double t = 0.1 * k;
+    vehicle_writer.Write(ToTrackedMsg(state(2, 2, 140, t)));
+    vehicle_writer.Write(ToTrackedMsg(state(3, 3, 60, t)));
+    if (with_ego) ego_writer.Write(ToEgoMsg(state(1, 2, 100, t)));
+  };
+  // Wait for the planner to come up (its first decision) while streaming frames.
+  int k = 0;
+  std::optional<ReceivedDecision> first;
+  for (; k < 150 && !first; ++k) {
+    frame(k, true);
+    first = WaitFor(0.1, [](const ReceivedDecision& d) { return !d.fallback; });
+  }
+  ASSERT_TRUE(first.has_value()) << planner->Log();
+  StateSample bad = state(4, 2, 10, 0.1 * k);
+  bad.state.y = std::numeric_limits<double>::quiet_NaN();
+  vehicle_writer.Write(ToTrackedMsg(bad));
+  StateSample unknown_lane = state(5, 2, 10, 0.1 * k);
+  unknown_lane.lane_id = 17;  // no such lane on this road
+  vehicle_writer.Write(ToTrackedMsg(unknown_lane));
+  StateSample fast = state(6, 2, 10, 0.1 * k);
+  fast.state.speed = 1e6;
+  vehicle_writer.Write(ToTrackedMsg(fast));
+
+  std::optional<ReceivedDecision> fallback;
+  for (const int end = k + 30; k < end && !fallback; ++k) {
+    frame(k, false);
+    fallback = WaitFor(0.1, [](const ReceivedDecision& d) { return d.fallback; });
+  }
+  ASSERT_TRUE(fallback.has_value()) << planner->Log();
+  EXPECT_THAT(fallback->fallback_reason, HasSubstr("ego stale"));
+  EXPECT_EQ(fallback->ego_id, 1);
+  EXPECT_EQ(planner->Terminate(), 0);
+  const std::string log = planner->Log();
+  EXPECT_THAT(log, HasSubstr("non_finite=1"));
+  EXPECT_THAT(log, HasSubstr("unknown_lane=1"));
+  EXPECT_THAT(log, HasSubstr("absurd_speed=1"));
+}
+
+}  // namespace
+}  // namespace mpdm::dds

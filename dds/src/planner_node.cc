@@ -1,0 +1,225 @@
+// PlannerNode: see nodes.h for the contract and docs/dds.md for the fault behaviour.
+#include <algorithm>
+#include <cstdio>
+#include <mutex>
+
+#include "mpdm/common/error.h"
+#include "mpdm/dds/nodes.h"
+#include "node_base.h"
+
+namespace mpdm::dds {
+
+using internal::Now;
+
+namespace {
+constexpr dds_attach_t kEgoToken = 2;
+constexpr dds_attach_t kVehiclesToken = 3;
+// Samples taken per call: more than a frame of the densest scene.
+constexpr int kTakeBatch = 512;
+}  // namespace
+
+struct PlannerNode::Impl {
+  Impl(std::unique_ptr<MpdmPlanner> p, Road r, PlannerNodeOptions o)
+      : options((CheckPositive(o.rate_hz, "rate_hz"),
+                 CheckPositive(o.planning_deadline_s, "planning_deadline_s"), o)),
+        road(std::move(r)),
+        planner((CheckArgument(p != nullptr, "planner", "must not be null"), std::move(p))),
+        tracker(&road, options.tracker),
+        base(options.node),
+        ego_topic(base.participant(), kEgoStateTopic),
+        vehicle_topic(base.participant(), kTrackedVehiclesTopic),
+        prediction_topic(base.participant(), kBehaviorPredictionTopic),
+        decision_topic(base.participant(), kPlannerDecisionTopic),
+        ego_reader(base.participant(), ego_topic, StateQos(options.node.state_deadline_s)),
+        vehicle_reader(base.participant(), vehicle_topic, StateQos(options.node.state_deadline_s)),
+        prediction_writer(base.participant(), prediction_topic, OutputQos()),
+        decision_writer(base.participant(), decision_topic, OutputQos()) {
+    planner->Init(&road);
+    base.waitset().Attach(ego_reader.handle(), kEgoToken);
+    base.waitset().Attach(vehicle_reader.handle(), kVehiclesToken);
+  }
+
+  // Takes everything the readers hold; returns whether a new ego state was accepted.
+  bool Drain(double now);
+  void Cycle(double now, const std::optional<std::string>& stale);
+  void Publish(const Decision& decision, double cycle_s);
+  std::string StatusLine() const;
+
+  PlannerNodeOptions options;
+  Road road;
+  std::unique_ptr<MpdmPlanner> planner;
+  SceneTracker tracker;
+  internal::NodeBase base;
+  Topic<mpdm_msgs_EgoState> ego_topic;
+  Topic<mpdm_msgs_TrackedVehicleState> vehicle_topic;
+  Topic<mpdm_msgs_BehaviorPrediction> prediction_topic;
+  Topic<mpdm_msgs_PlannerDecision> decision_topic;
+  Reader<mpdm_msgs_EgoState> ego_reader;
+  Reader<mpdm_msgs_TrackedVehicleState> vehicle_reader;
+  Writer<mpdm_msgs_BehaviorPrediction> prediction_writer;
+  Writer<mpdm_msgs_PlannerDecision> decision_writer;
+
+  std::optional<PreviousDecision> previous;
+  bool ego_deadline_missed = false;  // since the last accepted ego sample
+
+  mutable std::mutex mutex;  // guards stats
+  PlannerNodeStats stats;
+};
+
+bool PlannerNode::Impl::Drain(double now) {
+  bool new_ego = false;
+  long ego_in = 0, vehicles_in = 0;
+  for (;;) {
+    const LoanedSamples<mpdm_msgs_EgoState> samples = ego_reader.Take(kTakeBatch);
+    for (std::size_t i = 0; i < samples.size(); ++i) {
+      if (!samples.valid(i)) continue;  // the ego's writer went away: staleness tells
+      ++ego_in;
+      if (tracker.AddEgo(FromMsg(samples.sample(i)), samples.info(i).publication_handle, now)) {
+        new_ego = true;
+        ego_deadline_missed = false;
+      }
+    }
+    if (samples.size() < static_cast<std::size_t>(kTakeBatch)) break;
+  }
+  for (;;) {
+    const LoanedSamples<mpdm_msgs_TrackedVehicleState> samples = vehicle_reader.Take(kTakeBatch);
+    for (std::size_t i = 0; i < samples.size(); ++i) {
+      const dds_sample_info_t& info = samples.info(i);
+      if (!samples.valid(i)) {
+        // Disposed (the vehicle left the source's scene) or its writer is gone.
+        if (info.instance_state == DDS_IST_NOT_ALIVE_DISPOSED) {
+          tracker.RemoveVehicle(samples.sample(i).vehicle_id);
+        }
+        continue;
+      }
+      ++vehicles_in;
+      tracker.AddVehicle(FromMsg(samples.sample(i)), info.publication_handle, now);
+    }
+    if (samples.size() < static_cast<std::size_t>(kTakeBatch)) break;
+  }
+  const DeadlineMissed ego_missed = ego_reader.TakeDeadlineMissed();
+  const DeadlineMissed vehicle_missed = vehicle_reader.TakeDeadlineMissed();
+  if (ego_missed.change > 0 && !new_ego) ego_deadline_missed = true;
+  tracker.Forget(now);
+
+  const std::lock_guard lock(mutex);
+  stats.ego_samples += ego_in;
+  stats.vehicle_samples += vehicles_in;
+  stats.drops = tracker.drops();
+  stats.ego_deadline_missed = ego_missed.total;
+  stats.vehicle_deadline_missed = vehicle_missed.total;
+  stats.vehicles = tracker.vehicle_count();
+  return new_ego;
+}
+
+void PlannerNode::Impl::Cycle(double now, const std::optional<std::string>& stale) {
+  PlanningInput input = tracker.Input();
+  input.desired_speed = options.desired_speed;
+  input.route = options.route;
+  input.previous = previous;
+  Decision decision;
+  bool error = false;
+  try {
+    if (stale) {
+      decision = planner->Fallback(input, *stale);
+    } else {
+      decision = planner->RunOnce(input, Deadline::In(options.planning_deadline_s));
+    }
+  } catch (const std::exception& e) {
+    // Input that passed the per-sample checks can still be unplannable (the ego off the road):
+    // say so in a fallback rather than go silent.
+    error = true;
+    try {
+      decision = planner->Fallback(input, std::string("planning input rejected: ") + e.what());
+    } catch (const std::exception& e2) {
+      base.Log(std::string("planner: no decision for this cycle: ") + e2.what());
+      const std::lock_guard lock(mutex);
+      ++stats.planning_errors;
+      return;
+    }
+  }
+  if (!decision.fallback) previous = PreviousDecision{decision.policy, decision.target_lane};
+  Publish(decision, Now() - now);
+  const std::lock_guard lock(mutex);
+  stats.planning_errors += error ? 1 : 0;
+}
+
+void PlannerNode::Impl::Publish(const Decision& decision, double cycle_s) {
+  const std::int64_t ego = tracker.ego_id();
+  const PredictionMessage prediction(decision.predictions, decision.input_stamp, ego,
+                                     planner->predictor().name());
+  prediction_writer.Write(prediction.msg());
+  const DecisionMessage message(decision, ego);
+  decision_writer.Write(message.msg());
+
+  const std::lock_guard lock(mutex);
+  ++stats.cycles;
+  stats.fallbacks += decision.fallback ? 1 : 0;
+  stats.last_cycle_s = cycle_s;
+  stats.max_cycle_s = std::max(stats.max_cycle_s, cycle_s);
+  stats.last_decision = decision.fallback ? "fallback (" + decision.fallback_reason + ")"
+                                          : ToString(decision.policy) + " lane " +
+                                                std::to_string(decision.target_lane);
+}
+
+std::string PlannerNode::Impl::StatusLine() const {
+  const std::lock_guard lock(mutex);
+  char line[256];
+  std::snprintf(line, sizeof line,
+                "planner: cycles %ld (fallback %ld, errors %ld) | in ego %ld vehicles %ld, "
+                "tracking %zu | cycle %.1f ms (max %.1f) | ",
+                stats.cycles, stats.fallbacks, stats.planning_errors, stats.ego_samples,
+                stats.vehicle_samples, stats.vehicles, 1e3 * stats.last_cycle_s,
+                1e3 * stats.max_cycle_s);
+  return line + ("dropped " + stats.drops.Summary() + " | " +
+                 (stats.last_decision.empty() ? "no decision yet" : stats.last_decision));
+}
+
+PlannerNode::PlannerNode(std::unique_ptr<MpdmPlanner> planner, Road road,
+                         PlannerNodeOptions options)
+    : impl_(std::make_unique<Impl>(std::move(planner), std::move(road), std::move(options))) {}
+
+PlannerNode::~PlannerNode() = default;
+
+void PlannerNode::Run() {
+  Impl& m = *impl_;
+  const double period = 1.0 / m.options.rate_hz;
+  double last_cycle = Now() - period;  // when a decision was last published
+  double next_tick = Now();            // the planning clock, for stale inputs
+  bool pending_ego = false;            // an ego state arrived too early after the last cycle
+  while (!m.base.stopped()) {
+    const double wake = pending_ego ? std::min(next_tick, last_cycle + 0.5 * period) : next_tick;
+    m.base.waitset().Wait(std::max(0.0, wake - Now()));
+    if (m.base.stopped()) break;
+    const double now = Now();
+    pending_ego = m.Drain(now) || pending_ego;
+    // An ego sample closes a source frame: plan right away, but at most at twice the rate.
+    const bool triggered = pending_ego && now >= last_cycle + 0.5 * period;
+    const bool tick = now >= next_tick;
+    if (tick) next_tick = std::max(next_tick + period, now);
+    if (m.tracker.has_ego() && (triggered || tick)) {
+      std::optional<std::string> stale = m.tracker.Staleness(now);
+      if (!stale && m.ego_deadline_missed) {
+        stale = "ego stale: EgoState deadline (" + FormatNumber(m.options.node.state_deadline_s) +
+                " s) missed";
+      }
+      // On the clock alone only a stale input makes a cycle (the fallback); fresh input waits
+      // for its ego sample.
+      if (triggered || stale) {
+        m.Cycle(now, stale);
+        pending_ego = false;
+        last_cycle = now;
+      }
+    }
+    m.base.MaybeLog(Now(), [&] { return m.StatusLine(); });
+  }
+}
+
+void PlannerNode::Stop() { impl_->base.Stop(); }
+
+PlannerNodeStats PlannerNode::stats() const {
+  const std::lock_guard lock(impl_->mutex);
+  return impl_->stats;
+}
+
+}  // namespace mpdm::dds

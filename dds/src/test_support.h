@@ -1,0 +1,108 @@
+#pragma once
+// Support for the DDS tests and the latency benchmark (not part of the library): per-process
+// domain ids, child processes of the `mpdm` binary, states on a lane.
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "mpdm/common/road.h"
+#include "mpdm/dds/convert.h"
+
+extern char** environ;
+
+namespace mpdm::dds::testing {
+
+// A DDS domain id for a test process: distinct between the processes ctest runs in parallel
+// (derived from the pid) and between the uses within one process (`slot` < 8), within the
+// loopback configuration's port range (domain ids up to 230).
+inline int TestDomain(int slot) {
+  constexpr unsigned kSlots = 8;
+  return 1 + static_cast<int>(
+                 (static_cast<unsigned>(getpid()) * kSlots + static_cast<unsigned>(slot) % kSlots) %
+                 224u);
+}
+
+// A child process of `binary` whose stdout and stderr go to `log`; killed (SIGKILL) and reaped
+// on destruction, so that a failing test leaks nothing. Throws std::runtime_error when it cannot
+// be started.
+class Child {
+ public:
+  Child(const std::string& binary, const std::vector<std::string>& args, std::string log)
+      : log_(std::move(log)) {
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 1, log_.c_str(), O_WRONLY | O_CREAT | O_APPEND,
+                                     0644);
+    posix_spawn_file_actions_adddup2(&actions, 1, 2);
+    std::vector<std::string> all = {binary};
+    all.insert(all.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (std::string& a : all) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    const int rc = posix_spawn(&pid_, binary.c_str(), &actions, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&actions);
+    if (rc != 0) throw std::runtime_error("cannot start " + binary);
+  }
+  ~Child() { Kill(); }
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+
+  void Kill() {
+    if (pid_ <= 0) return;
+    kill(pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
+    pid_ = -1;
+  }
+  // SIGTERM, then the exit code within timeout_s (SIGKILL and -1 when it does not exit).
+  int Terminate(double timeout_s = 5.0) {
+    if (pid_ <= 0) return -1;
+    kill(pid_, SIGTERM);
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (std::chrono::steady_clock::now() < end) {
+      int status = 0;
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    Kill();
+    return -1;
+  }
+  std::string Log() const {
+    std::ifstream in(log_);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+  }
+
+ private:
+  std::string log_;
+  pid_t pid_ = -1;
+};
+
+// A vehicle on a lane centre at road position s0 + speed * t, heading along the road.
+inline StateSample OnLane(const Road& road, std::int64_t id, int lane, double s0, double speed,
+                          double t) {
+  const double s = s0 + speed * t;
+  const Eigen::Vector2d p = road.reference().ToCartesian({s, road.lane(lane).centre_offset(s)});
+  return {
+      .id = id,
+      .stamp = t,
+      .state = {.x = p.x(), .y = p.y(), .heading = road.reference().HeadingAt(s), .speed = speed},
+      .shape = {},
+      .lane_id = lane};
+}
+
+}  // namespace mpdm::dds::testing

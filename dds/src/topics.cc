@@ -1,0 +1,30 @@
+#include "mpdm/dds/topics.h"
+
+#include <cstdlib>
+
+namespace mpdm::dds {
+
+Qos StateQos(double deadline_s) {
+  return Qos().Reliable().KeepLast(1).Volatile().Deadline(deadline_s);
+}
+
+Qos OutputQos(double deadline_s) {
+  Qos qos;
+  qos.Reliable().KeepLast(1).Volatile();
+  if (deadline_s != kNoDeadline) qos.Deadline(deadline_s);
+  return qos;
+}
+
+std::string LoopbackConfigPath() {
+  if (const char* env = std::getenv("MPDM_DDS_CONFIG"); env != nullptr && *env != '\0') return env;
+  return MPDM_DDS_CONFIG_DIR "/loopback.xml";
+}
+
+std::string UseLoopbackConfigUnlessSet() {
+  if (const char* env = std::getenv("CYCLONEDDS_URI"); env != nullptr && *env != '\0') return env;
+  const std::string uri = "file://" + LoopbackConfigPath();
+  setenv("CYCLONEDDS_URI", uri.c_str(), 0);
+  return uri;
+}
+
+}  // namespace mpdm::dds
