@@ -347,15 +347,19 @@ void TrafficSimulation::Step(TrafficCounters& c) {
   for (std::size_t k = world.size(); k-- > 0;) {
     const World::Vehicle& v = world.vehicle(k);
     VehicleInfo& vi = m.info[static_cast<std::size_t>(v.id)];
-    const bool at_end = v.pose.s + 0.5 * v.shape.length >= road_length;
+    // The end of the road, or of an off-ramp that ends before it (a road extended downstream,
+    // as the closed-loop evaluation's is).
+    const bool on_offramp =
+        v.pose.lane_id != 0 && road.lane(v.pose.lane_id).kind == LaneKind::kOffRamp;
+    const double end = on_offramp ? std::min(road_length, road.lane(v.pose.lane_id).s_end)
+                                   : road_length;
+    const bool at_end = v.pose.s + 0.5 * v.shape.length >= end;
     vi.off_road_s = v.pose.lane_id == 0 ? vi.off_road_s + kDt : 0.0;
     if (at_end) {
-      const bool offramp =
-          v.pose.lane_id != 0 && road.lane(v.pose.lane_id).kind == LaneKind::kOffRamp;
       ++c.exited;
-      if (offramp) ++c.exited_offramp;
-      if (vi.routed_exit && !offramp) ++c.missed_exits;
-      if (!vi.routed_exit && offramp) ++c.forced_exits;
+      if (on_offramp) ++c.exited_offramp;
+      if (vi.routed_exit && !on_offramp) ++c.missed_exits;
+      if (!vi.routed_exit && on_offramp) ++c.forced_exits;
       m.departed.push_back(v.id);
       sim.RemoveVehicle(k);
     } else if (vi.off_road_s > kOffRoadLimit) {
