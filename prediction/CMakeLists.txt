@@ -8,9 +8,15 @@ mpdm_add_library(prediction
     src/models.cc
     src/vbin.cc
     src/vlstm.cc
+    src/slstm.cc
+    src/clstm.cc
+    src/simp.cc
+    src/social_pooling.cc
     src/safetensors.cc
     src/metrics.cc
     src/training.cc
+    src/scene_batch.cc
+    src/behavior_predictor.cc
   DEPS mpdm::common Eigen3::Eigen nlohmann_json::nlohmann_json)
 
 mpdm_add_test(prediction_nn_test
@@ -20,7 +26,22 @@ mpdm_add_test(prediction_dataset_test
   SOURCES src/features_test.cc src/dataset_test.cc src/metrics_test.cc
   DEPS mpdm::prediction)
 
+# The bundled models (models/*.safetensors), for the tests and benchmarks that serve them.
+set(MPDM_MODELS_DIR "${PROJECT_SOURCE_DIR}/models")
+
+# The planner's predictor on scenes of generated traffic (needs the traffic generator).
+mpdm_add_test(prediction_predictor_test
+  SOURCES src/behavior_predictor_test.cc
+  DEPS mpdm::prediction mpdm::traffic)
+target_compile_definitions(prediction_predictor_test PRIVATE MPDM_MODELS_DIR="${MPDM_MODELS_DIR}")
+
 mpdm_add_benchmark(inference_benchmark SOURCES src/inference_benchmark.cc DEPS mpdm::prediction)
+if(TARGET inference_benchmark)
+  target_compile_definitions(inference_benchmark PRIVATE MPDM_MODELS_DIR="${MPDM_MODELS_DIR}")
+endif()
+
+# Training throughput of VBIN and VLSTM on a small generated dataset.
+mpdm_add_benchmark(training_benchmark SOURCES src/training_benchmark.cc DEPS mpdm::prediction mpdm::traffic)
 
 # Dataset build of a generated 15-minute recording (needs the traffic generator).
 mpdm_add_benchmark(dataset_benchmark SOURCES src/dataset_benchmark.cc DEPS mpdm::prediction mpdm::traffic)

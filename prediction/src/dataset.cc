@@ -8,10 +8,14 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <sstream>
+#include <tuple>
+#include <type_traits>
 
 #include "mpdm/common/error.h"
+#include "scene_batch.h"
 
 namespace mpdm {
 namespace {
@@ -100,33 +104,10 @@ void FillContext(const Recording& rec, const FrameIndex& index, std::vector<Beha
       sample.neighbor[static_cast<std::size_t>(k)] =
           nb[static_cast<std::size_t>(k)] < 0 ? -1 : present[static_cast<std::size_t>(nb[k])];
     }
-    // Grid: own lane and the lanes either side, 13 cells of 15 ft centred on the target; one
-    // vehicle per cell (the one nearest the cell's centre).
-    sample.grid.fill(-1);
-    std::array<double, kGridLanes * kGridCells> best;
-    best.fill(std::numeric_limits<double>::infinity());
-    const NeighborCandidate& c = candidates[me];
-    // 0: no such lane (lane ids start at 1).
-    const bool known = rec.road.HasLane(c.lane_id);
-    const int left = known ? rec.road.LeftOf(c.lane_id, c.s).value_or(0) : 0;
-    const int right = known ? rec.road.RightOf(c.lane_id, c.s).value_or(0) : 0;
-    for (std::size_t j = 0; j < candidates.size(); ++j) {
-      if (j == me || !candidates[j].complete) continue;
-      int lane = -1;
-      if (candidates[j].lane_id == c.lane_id) lane = 1;
-      if (left != 0 && candidates[j].lane_id == left) lane = 0;
-      if (right != 0 && candidates[j].lane_id == right) lane = 2;
-      if (lane < 0) continue;
-      const double ahead = candidates[j].s - c.s;  // cell 0 is the front-most
-      const double u = (kGridCells / 2.0) - ahead / kGridCellLength;
-      if (u < 0 || u >= kGridCells) continue;
-      const int cell = static_cast<int>(u);
-      const double off = std::abs(u - (cell + 0.5));
-      const std::size_t g = static_cast<std::size_t>(lane * kGridCells + cell);
-      if (off < best[g]) {
-        best[g] = off;
-        sample.grid[g] = present[j];
-      }
+    const std::array<int, kGridSlots> grid = SelectGridOccupants(candidates, me, rec.road);
+    for (int g = 0; g < kGridSlots; ++g) {
+      sample.grid[static_cast<std::size_t>(g)] =
+          grid[static_cast<std::size_t>(g)] < 0 ? -1 : present[static_cast<std::size_t>(grid[g])];
     }
   }
 }
@@ -310,121 +291,28 @@ VehicleHistory BehaviorDataset::History(std::uint32_t recording, std::int32_t tr
   return h;
 }
 
-namespace {
-
-// SIMP's insertion areas from a target and its neighbours (virtual ones included): own lane
-// (front, rear); left (left-front, left), (left, left-rear); right likewise.
-void AreaFeatures(const VehicleHistory& target, const std::array<VehicleHistory, kNeighbors>& nb,
-                  std::span<float> out) {
-  static constexpr std::array<std::pair<NeighborSlot, NeighborSlot>, kInsertionAreas> kAreas = {{
-      {NeighborSlot::kFront, NeighborSlot::kRear},
-      {NeighborSlot::kLeftFront, NeighborSlot::kLeftClosest},
-      {NeighborSlot::kLeftClosest, NeighborSlot::kLeftRear},
-      {NeighborSlot::kRightFront, NeighborSlot::kRightClosest},
-      {NeighborSlot::kRightClosest, NeighborSlot::kRightRear},
-  }};
-  const ObservedState& me = target.last();
-  for (int a = 0; a < kInsertionAreas; ++a) {
-    const ObservedState& f = nb[static_cast<std::size_t>(kAreas[a].first)].last();
-    const ObservedState& r = nb[static_cast<std::size_t>(kAreas[a].second)].last();
-    float* o = out.data() + a * kAreaFeatures;
-    o[0] = static_cast<float>(f.s - me.s);
-    o[1] = static_cast<float>(f.v_long - me.v_long);
-    o[2] = static_cast<float>(r.s - me.s);
-    o[3] = static_cast<float>(r.v_long - me.v_long);
-    // Lateral offset of the area's lane centre from the target.
-    o[4] = static_cast<float>((f.d - f.d_centre) - me.d);
-    o[5] = static_cast<float>(me.v_long);
-    o[6] = static_cast<float>(me.v_lat);
-    o[7] = static_cast<float>(me.d_centre / me.lane_width);
-  }
-}
-
-template <std::size_t N>
-void Normalize(float* v, const std::array<float, N>& mean, const std::array<float, N>& sd) {
-  for (std::size_t k = 0; k < N; ++k) v[k] = (v[k] - mean[k]) / sd[k];
-}
-
-}  // namespace
-
 void BehaviorDataset::Gather(std::span<const std::size_t> ids, const FeatureNormalization& norm,
                              BehaviorBatch& batch, bool with_grid) const {
-  const int na = static_cast<int>(ids.size());
-  batch.target_row.assign(static_cast<std::size_t>(na), 0);
-  batch.neighbor_row.assign(static_cast<std::size_t>(na) * kNeighbors, 0);
-  batch.grid_row.assign(static_cast<std::size_t>(na) * kGridLanes * kGridCells, -1);
-  batch.connection.resize(na * kNeighbors, kConnectionFeatures);
-  batch.areas.resize(na * kInsertionAreas, kAreaFeatures);
-  batch.area_valid.assign(static_cast<std::size_t>(na) * kInsertionAreas, 1.0f);
-  batch.label.assign(static_cast<std::size_t>(na), -1);
-
   // Rows: one per distinct (recording, track, frame), plus one per virtual neighbour.
-  std::map<std::tuple<std::uint32_t, std::int32_t, std::int32_t>, int> row_of;
-  std::vector<VehicleHistory> rows;
-  const auto row = [&](std::uint32_t r, std::int32_t track, std::int32_t frame) {
-    const auto key = std::make_tuple(r, track, frame);
-    const auto it = row_of.find(key);
-    if (it != row_of.end()) return it->second;
-    const int k = static_cast<int>(rows.size());
-    rows.push_back(History(r, track, frame));
-    row_of.emplace(key, k);
-    return k;
+  using Key = std::tuple<std::uint32_t, std::int32_t, std::int32_t>;
+  SceneBatchBuilder<Key> builder(batch, norm, static_cast<int>(ids.size()), with_grid);
+  const auto history_of = [this](const Key& k) {
+    return History(std::get<0>(k), std::get<1>(k), std::get<2>(k));
   };
-  std::array<VehicleHistory, kNeighbors> nb;
-  for (int i = 0; i < na; ++i) {
-    const BehaviorSample& s = samples_.at(ids[static_cast<std::size_t>(i)]);
-    const Road& road = recordings_[s.recording].road;
-    const int me = row(s.recording, static_cast<std::int32_t>(s.track), s.frame);
-    batch.target_row[static_cast<std::size_t>(i)] = me;
-    batch.label[static_cast<std::size_t>(i)] = static_cast<int>(s.label);
-    for (int k = 0; k < kNeighbors; ++k) {
-      const std::int32_t t = s.neighbor[static_cast<std::size_t>(k)];
-      int nr;
-      if (t >= 0) {
-        nr = row(s.recording, t, s.frame);
-      } else {
-        nr = static_cast<int>(rows.size());
-        rows.push_back(VirtualNeighbor(rows[static_cast<std::size_t>(me)],
-                                       static_cast<NeighborSlot>(k), road));
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    const BehaviorSample& s = samples_.at(ids[i]);
+    const auto keys = [&s](const auto& tracks) {
+      std::array<std::optional<Key>, std::tuple_size_v<std::decay_t<decltype(tracks)>>> out;
+      for (std::size_t k = 0; k < tracks.size(); ++k) {
+        if (tracks[k] >= 0) out[k] = Key{s.recording, tracks[k], s.frame};
       }
-      batch.neighbor_row[static_cast<std::size_t>(i * kNeighbors + k)] = nr;
-      nb[static_cast<std::size_t>(k)] = rows[static_cast<std::size_t>(nr)];
-      float* c = batch.connection.row(i * kNeighbors + k).data();
-      ConnectionFeatures(rows[static_cast<std::size_t>(me)], nb[static_cast<std::size_t>(k)],
-                         std::span<float>(c, kConnectionFeatures));
-      Normalize(c, norm.connection_mean, norm.connection_std);
-    }
-    for (int g = 0; with_grid && g < kGridLanes * kGridCells; ++g) {
-      const std::int32_t t = s.grid[static_cast<std::size_t>(g)];
-      if (t >= 0) {
-        batch.grid_row[static_cast<std::size_t>(i * kGridLanes * kGridCells + g)] =
-            row(s.recording, t, s.frame);
-      }
-    }
-    const VehicleHistory& target = rows[static_cast<std::size_t>(me)];
-    AreaFeatures(target, nb,
-                 std::span<float>(batch.areas.row(i * kInsertionAreas).data(),
-                                  kInsertionAreas * kAreaFeatures));
-    for (int a = 0; a < kInsertionAreas; ++a) {
-      Normalize(batch.areas.row(i * kInsertionAreas + a).data(), norm.area_mean, norm.area_std);
-    }
-    const ObservedState& last = target.last();
-    const bool has_left = road.HasLane(last.lane_id) && road.LeftOf(last.lane_id, last.s);
-    const bool has_right = road.HasLane(last.lane_id) && road.RightOf(last.lane_id, last.s);
-    for (int a = 1; a <= 2; ++a) {
-      batch.area_valid[static_cast<std::size_t>(i * kInsertionAreas + a)] = has_left ? 1.f : 0.f;
-      batch.area_valid[static_cast<std::size_t>(i * kInsertionAreas + a + 2)] =
-          has_right ? 1.f : 0.f;
-    }
+      return out;
+    };
+    builder.AddTarget(static_cast<int>(i), recordings_[s.recording].road,
+                      Key{s.recording, static_cast<std::int32_t>(s.track), s.frame},
+                      keys(s.neighbor), keys(s.grid), static_cast<int>(s.label), history_of);
   }
-  batch.maneuver.resize(static_cast<Eigen::Index>(rows.size()), kHistoryFrames * kManeuverFeatures);
-  for (std::size_t v = 0; v < rows.size(); ++v) {
-    float* m = batch.maneuver.row(static_cast<Eigen::Index>(v)).data();
-    ManeuverFeatures(rows[v], std::span<float>(m, kHistoryFrames * kManeuverFeatures));
-    for (int f = 0; f < kHistoryFrames; ++f) {
-      Normalize(m + f * kManeuverFeatures, norm.maneuver_mean, norm.maneuver_std);
-    }
-  }
+  builder.Finish();
 }
 
 FeatureNormalization BehaviorDataset::ComputeNormalization() const {

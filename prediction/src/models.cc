@@ -1,5 +1,5 @@
 // What all behaviour networks share: config, batch checks, the factory, replicas, sub-batches and
-// model files. The networks themselves are in vbin.cc and vlstm.cc.
+// model files. The networks themselves are in vbin.cc, vlstm.cc, slstm.cc, clstm.cc and simp.cc.
 
 #include "mpdm/prediction/models.h"
 
@@ -33,6 +33,13 @@ constexpr IntField kIntFields[] = {
     {"niu_output", &BehaviorNetConfig::niu_output},
     {"decoder_hidden", &BehaviorNetConfig::decoder_hidden},
     {"classes", &BehaviorNetConfig::classes},
+    {"embedding", &BehaviorNetConfig::embedding},
+    {"lstm_encoding", &BehaviorNetConfig::lstm_encoding},
+    {"dynamics_embedding", &BehaviorNetConfig::dynamics_embedding},
+    {"social_embedding", &BehaviorNetConfig::social_embedding},
+    {"conv1_channels", &BehaviorNetConfig::conv1_channels},
+    {"conv2_channels", &BehaviorNetConfig::conv2_channels},
+    {"area_hidden", &BehaviorNetConfig::area_hidden},
 };
 constexpr char kReluField[] = "niu_output_relu";
 
@@ -118,7 +125,7 @@ void CheckBatch(const BehaviorBatch& batch, const BehaviorNetConfig& config, boo
                           std::to_string(config.connection_features));
 }
 
-std::vector<std::string> BehaviorNetKinds() { return {"vbin", "vlstm"}; }
+std::vector<std::string> BehaviorNetKinds() { return {"vbin", "vlstm", "slstm", "clstm", "simp"}; }
 
 template <typename T>
 std::unique_ptr<BehaviorNet<T>> MakeBehaviorNet(std::string_view kind,
@@ -126,6 +133,9 @@ std::unique_ptr<BehaviorNet<T>> MakeBehaviorNet(std::string_view kind,
                                                 std::uint64_t seed) {
   if (kind == "vbin") return MakeVbin<T>(config, seed);
   if (kind == "vlstm") return MakeVlstm<T>(config, seed);
+  if (kind == "slstm") return MakeSlstm<T>(config, seed);
+  if (kind == "clstm") return MakeClstm<T>(config, seed);
+  if (kind == "simp") return MakeSimp<T>(config, seed);
   std::string known;
   for (const std::string& k : BehaviorNetKinds()) known += (known.empty() ? "" : ", ") + k;
   ThrowInvalidArgument(
@@ -142,6 +152,17 @@ void BehaviorNet<T>::CheckBackward(const nn::Matrix<T>& dlogits, int targets, bo
                       "is " + std::to_string(dlogits.rows()) + " x " +
                           std::to_string(dlogits.cols()) + ", expected " + std::to_string(targets) +
                           " x " + std::to_string(config_.classes));
+}
+
+template <typename T>
+bool BehaviorNet<T>::BeginForward(const BehaviorBatch& batch, bool with_neighbors,
+                                  nn::Matrix<T>& logits, int* targets, bool* forward_done) const {
+  CheckBatch(batch, config_, with_neighbors);
+  *targets = batch.num_targets();
+  *forward_done = *targets == 0;
+  if (*targets > 0) return true;
+  logits.resize(0, config_.classes);
+  return false;
 }
 
 template <typename T>

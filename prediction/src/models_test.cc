@@ -3,7 +3,10 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstdio>
+#include <map>
 #include <numeric>
 #include <random>
 #include <stdexcept>
@@ -40,6 +43,13 @@ BehaviorNetConfig SmallConfig() {
   c.niu_output = 4;
   c.decoder_hidden = 8;
   c.classes = 3;
+  c.embedding = 7;
+  c.lstm_encoding = 6;
+  c.dynamics_embedding = 5;
+  c.social_embedding = 9;
+  c.conv1_channels = 8;
+  c.conv2_channels = 2;
+  c.area_hidden = 11;
   return c;
 }
 
@@ -70,6 +80,21 @@ BehaviorBatch RandomBatch(const BehaviorNetConfig& c, int targets, int vehicles,
   b.connection.resize(Eigen::Index{targets} * c.neighbors, c.connection_features);
   for (Eigen::Index i = 0; i < b.connection.size(); ++i)
     b.connection.data()[i] = static_cast<float>(uniform(-1.0, 1.0));
+  // The baselines' inputs: a third of the grid cells occupied (by other targets too, and by rows
+  // several targets share) and the insertion areas, a lane missing now and then.
+  constexpr int kCells = kGridLanes * kGridCells;
+  for (int a = 0; a < targets; ++a) {
+    for (int g = 0; g < kCells; ++g) {
+      const int row = static_cast<int>(rng() % static_cast<std::uint64_t>(vehicles));
+      b.grid_row.push_back(uniform(0, 1) < 0.33 && row != b.target_row[a] ? row : -1);
+    }
+    const bool left = uniform(0, 1) < 0.75, right = uniform(0, 1) < 0.75;
+    b.area_valid.insert(b.area_valid.end(), {1.0f, left ? 1.0f : 0.0f, left ? 1.0f : 0.0f,
+                                             right ? 1.0f : 0.0f, right ? 1.0f : 0.0f});
+  }
+  b.areas.resize(Eigen::Index{targets} * kInsertionAreas, kAreaFeatures);
+  for (Eigen::Index i = 0; i < b.areas.size(); ++i)
+    b.areas.data()[i] = static_cast<float>(uniform(-1.5, 1.5));
   return b;
 }
 
@@ -91,8 +116,10 @@ T LossAndGradients(BehaviorNet<T>& net, const BehaviorBatch& batch, const std::v
   return loss;
 }
 
+// `invariant`: a parameter the loss cannot depend on (a shift every logit shares), whose gradient
+// must vanish.
 void ExpectParameterGradients(BehaviorNet<double>& net, const BehaviorBatch& batch,
-                              int max_entries = 0) {
+                              int max_entries = 0, const std::string& invariant = "") {
   std::vector<double> w;
   for (int a = 0; a < batch.num_targets(); ++a) w.push_back(0.5 + 0.25 * a);
   net.parameters().ZeroGrad();
@@ -107,6 +134,11 @@ void ExpectParameterGradients(BehaviorNet<double>& net, const BehaviorBatch& bat
     const Md analytic = params[i].grad;
     const nn::GradientCheck check =
         nn::CheckGradient(loss, params[i].value, analytic, 1e-5, max_entries, i);
+    if (params[i].name == invariant) {
+      EXPECT_LT(check.numeric_norm, 1e-9) << params[i].name;
+      EXPECT_LT(analytic.norm(), 1e-12) << params[i].name;
+      continue;
+    }
     if (max_entries > 0 && check.numeric_norm < 1e-7) {
       // A sample of a big tensor can fall on dead units only: then the absolute error counts.
       EXPECT_LT(check.max_abs_error, 1e-11) << params[i].name;
@@ -119,16 +151,21 @@ void ExpectParameterGradients(BehaviorNet<double>& net, const BehaviorBatch& bat
   }
 }
 
-TEST(BehaviorNetTest, FactoryKnowsVbinAndVlstm) {
-  EXPECT_THAT(BehaviorNetKinds(), ::testing::ElementsAre("vbin", "vlstm"));
-  EXPECT_EQ(MakeBehaviorNet<float>("vbin")->kind(), "vbin");
-  EXPECT_EQ(MakeBehaviorNet<float>("vlstm")->kind(), "vlstm");
+TEST(BehaviorNetTest, FactoryKnowsVbinVlstmAndTheBaselines) {
+  EXPECT_THAT(BehaviorNetKinds(),
+              ::testing::ElementsAre("vbin", "vlstm", "slstm", "clstm", "simp"));
+  for (const std::string& kind : BehaviorNetKinds()) {
+    auto net = MakeBehaviorNet<float>(kind);
+    EXPECT_EQ(net->kind(), kind);
+    // Only the social-pooling baselines read the grid.
+    EXPECT_EQ(net->needs_grid(), kind == "slstm" || kind == "clstm") << kind;
+  }
   try {
-    MakeBehaviorNet<float>("slstm");
+    MakeBehaviorNet<float>("lstm");
     FAIL();
   } catch (const std::invalid_argument& e) {
-    EXPECT_THAT(e.what(), HasSubstr("'slstm'"));
-    EXPECT_THAT(e.what(), HasSubstr("vbin, vlstm"));
+    EXPECT_THAT(e.what(), HasSubstr("'lstm'"));
+    EXPECT_THAT(e.what(), HasSubstr("vbin, vlstm, slstm, clstm, simp"));
   }
   BehaviorNetConfig bad;
   bad.piu = 0;
@@ -204,6 +241,146 @@ TEST(BehaviorNetTest, VbinGradientCheck) {
 TEST(BehaviorNetTest, VlstmGradientCheck) {
   auto net = MakeBehaviorNet<double>("vlstm", SmallConfig(), 5);
   ExpectParameterGradients(*net, RandomBatch(SmallConfig(), 4, 7, 6));
+}
+
+// Biases start at zero, so an empty grid window puts a convolution's output exactly on the ReLU's
+// kink, where a central difference sees half a slope: trained biases are not zero, test ones
+// should not be either.
+void RandomizeBiases(BehaviorNet<double>& net, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  nn::ParameterSet<double>& p = net.parameters();
+  for (int i = 0; i < p.size(); ++i) {
+    if (!p[i].name.ends_with("bias") && !p[i].name.ends_with("bias_ih")) continue;
+    for (Eigen::Index k = 0; k < p[i].value.size(); ++k)
+      p[i].value.data()[k] = nn::UniformDraw(rng, -0.2, 0.2);
+  }
+}
+
+// SIMP's area_score.bias shifts every area's score alike, which the area softmax cancels.
+std::string InvariantOf(const std::string& kind) { return kind == "simp" ? "area_score.bias" : ""; }
+
+TEST(BehaviorNetTest, BaselinesGradientCheck) {
+  // 4 targets, 7 vehicles: grid occupants shared between targets and targets in others' grids.
+  for (const std::string kind : {"slstm", "clstm", "simp"}) {
+    auto net = MakeBehaviorNet<double>(kind, SmallConfig(), 26);
+    RandomizeBiases(*net, 26);
+    SCOPED_TRACE(kind);
+    ExpectParameterGradients(*net, RandomBatch(SmallConfig(), 4, 7, 27), 0, InvariantOf(kind));
+  }
+}
+
+TEST(BehaviorNetTest, BaselinesGradientCheckAtDefaultSizesOnASample) {
+  for (const std::string kind : {"slstm", "clstm", "simp"}) {
+    auto net = MakeBehaviorNet<double>(kind, BehaviorNetConfig{}, 28);
+    RandomizeBiases(*net, 28);
+    SCOPED_TRACE(kind);
+    ExpectParameterGradients(*net, RandomBatch(net->config(), 3, 9, 29), /*max_entries=*/12,
+                             InvariantOf(kind));
+  }
+}
+
+TEST(BehaviorNetTest, ClstmAndSlstmHaveDeosSizes) {
+  const std::map<std::string, std::vector<std::tuple<std::string, int, int>>> expected = {
+      {"clstm",
+       {{"ip_emb.weight", 32, 6},
+        {"ip_emb.bias", 1, 32},
+        {"enc_lstm.weight_ih", 256, 32},  // LSTM 64, 4 gates
+        {"enc_lstm.weight_hh", 256, 64},
+        {"enc_lstm.bias_ih", 1, 256},
+        {"enc_lstm.bias_hh", 1, 256},
+        {"dyn_emb.weight", 32, 64},
+        {"dyn_emb.bias", 1, 32},
+        {"op_lat.weight", 3, 112},  // 16 channels x 5 pooled rows + 32
+        {"op_lat.bias", 1, 3},
+        {"soc_conv.weight", 64, 576},  // 64 x 64 x 3 x 3
+        {"soc_conv.bias", 1, 64},
+        {"conv_3x1.weight", 16, 192},  // 16 x 64 x 3 x 1
+        {"conv_3x1.bias", 1, 16}}},
+      {"slstm",
+       {{"ip_emb.weight", 32, 6},
+        {"ip_emb.bias", 1, 32},
+        {"enc_lstm.weight_ih", 256, 32},
+        {"enc_lstm.weight_hh", 256, 64},
+        {"enc_lstm.bias_ih", 1, 256},
+        {"enc_lstm.bias_hh", 1, 256},
+        {"dyn_emb.weight", 32, 64},
+        {"dyn_emb.bias", 1, 32},
+        {"op_lat.weight", 3, 112},
+        {"op_lat.bias", 1, 3},
+        {"soc_fc.weight", 80, 2496},  // 64 x 13 x 3 flattened
+        {"soc_fc.bias", 1, 80}}},
+  };
+  for (const auto& [kind, shapes] : expected) {
+    auto net = MakeBehaviorNet<float>(kind);
+    const nn::ParameterSet<float>& p = net->parameters();
+    ASSERT_EQ(p.size(), static_cast<int>(shapes.size())) << kind;
+    for (int i = 0; i < p.size(); ++i) {
+      EXPECT_EQ(p[i].name, std::get<0>(shapes[i])) << kind;
+      EXPECT_EQ(p[i].value.rows(), std::get<1>(shapes[i])) << kind << " " << p[i].name;
+      EXPECT_EQ(p[i].value.cols(), std::get<2>(shapes[i])) << kind << " " << p[i].name;
+    }
+  }
+}
+
+TEST(BehaviorNetTest, SocialPoolingReadsTheGridAndOnlyTheGrid) {
+  for (const std::string kind : {"slstm", "clstm"}) {
+    auto net = MakeBehaviorNet<double>(kind, SmallConfig(), 30);
+    BehaviorBatch batch = RandomBatch(SmallConfig(), 3, 9, 31);
+    const Md logits = Logits(*net, batch);
+    // Neighbour slots and connections are VBIN's: changing them changes nothing.
+    BehaviorBatch other = batch;
+    std::reverse(other.neighbor_row.begin(), other.neighbor_row.end());
+    other.connection.setZero();
+    EXPECT_EQ(Logits(*net, other), logits) << kind;
+    // Emptying target 0's grid changes target 0's logits only.
+    other = batch;
+    std::fill(other.grid_row.begin(), other.grid_row.begin() + kGridLanes * kGridCells, -1);
+    const Md emptied = Logits(*net, other);
+    EXPECT_GT((emptied.row(0) - logits.row(0)).cwiseAbs().maxCoeff(), 1e-9) << kind;
+    EXPECT_EQ(emptied.bottomRows(2), logits.bottomRows(2)) << kind;
+    // A batch gathered without the grid is refused with the reason.
+    other.grid_row.clear();
+    try {
+      Logits(*net, other);
+      ADD_FAILURE() << kind;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_THAT(e.what(), HasSubstr("batch.grid_row")) << kind;
+    }
+  }
+}
+
+TEST(BehaviorNetTest, SimpIsTheAreaSoftmaxSummedPerBehaviour) {
+  auto net = MakeBehaviorNet<double>("simp", SmallConfig(), 32);
+  BehaviorBatch batch = RandomBatch(SmallConfig(), 4, 7, 33);
+  batch.area_valid = {1, 1, 1, 1, 1, 1, 0, 0, 1, 1, 1, 1, 1, 0, 0, 1, 1, 1, 1, 1};
+  Md p;
+  nn::Softmax<double>(Logits(*net, batch), p);
+  // The shared network by hand from its parameters, the softmax over the valid areas and the
+  // sums LK = area 0, LCL = areas 1-2, LCR = areas 3-4.
+  const nn::ParameterSet<double>& w = net->parameters();
+  auto layer = [&](const Md& x, int i, bool relu) {
+    Md y = x * w[i].value.transpose();
+    y.rowwise() += w[i + 1].value.row(0);
+    return relu ? Md(y.cwiseMax(0.0)) : y;
+  };
+  const Md score = layer(layer(layer(batch.areas.cast<double>(), 0, true), 2, true), 4, false);
+  for (int a = 0; a < 4; ++a) {
+    double z = 0;
+    std::array<double, 3> sum{};
+    for (int k = 0; k < 5; ++k) {
+      const double e = batch.area_valid[a * 5 + k] > 0 ? std::exp(score(a * 5 + k, 0)) : 0;
+      z += e;
+      sum[static_cast<std::size_t>(kAreaBehavior[k])] += e;
+    }
+    for (int b = 0; b < 3; ++b) EXPECT_NEAR(p(a, b), sum[b] / z, 1e-8) << a << " " << b;
+  }
+  EXPECT_LT(p(1, 1), 1e-8);  // target 1 has no left lane
+  EXPECT_LT(p(2, 2), 1e-8);  // target 2 has no right lane
+  batch.area_valid.pop_back();
+  EXPECT_THROW(Logits(*net, batch), std::invalid_argument);
+  BehaviorNetConfig two = SmallConfig();
+  two.classes = 2;
+  EXPECT_THROW(MakeBehaviorNet<double>("simp", two), std::invalid_argument);
 }
 
 TEST(BehaviorNetTest, VbinGradientCheckAtTableTwoSizesOnASample) {
@@ -286,7 +463,7 @@ TEST(BehaviorNetTest, UnreferencedRowsChangeNothing) {
 }
 
 TEST(BehaviorNetTest, DeterministicGivenTheSeed) {
-  for (const std::string kind : {"vbin", "vlstm"}) {
+  for (const std::string& kind : BehaviorNetKinds()) {
     auto a = MakeBehaviorNet<float>(kind, BehaviorNetConfig{}, 42);
     auto b = MakeBehaviorNet<float>(kind, BehaviorNetConfig{}, 42);
     auto other = MakeBehaviorNet<float>(kind, BehaviorNetConfig{}, 43);
@@ -307,7 +484,7 @@ TEST(BehaviorNetTest, DeterministicGivenTheSeed) {
 
 TEST(BehaviorNetTest, ReplicasOnHalfBatchesSumToTheWholeBatchGradient) {
   const BehaviorNetConfig c = SmallConfig();
-  for (const std::string kind : {"vbin", "vlstm"}) {
+  for (const std::string& kind : BehaviorNetKinds()) {
     auto whole = MakeBehaviorNet<double>(kind, c, 19);
     auto first = whole->Clone();
     auto second = whole->Clone();
@@ -400,7 +577,7 @@ std::string TempPath(const std::string& name) {
 }
 
 TEST(ModelFileTest, SaveAndLoadReproduceTheLogits) {
-  for (const std::string kind : {"vbin", "vlstm"}) {
+  for (const std::string& kind : BehaviorNetKinds()) {
     auto net = MakeBehaviorNet<float>(kind, BehaviorNetConfig{}, 24);
     const std::string path = TempPath(kind + ".safetensors");
     SaveBehaviorNet(path, *net, {{"training_data_sha256", "abc"}, {"epochs", "3"}});

@@ -1,6 +1,7 @@
 #include "mpdm/prediction/nn.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -29,6 +30,68 @@ std::string Shape(Eigen::Index rows, Eigen::Index cols) {
 template <typename Derived, typename Vector>
 void FillRows(Eigen::MatrixBase<Derived>& m, const Vector& b) {
   for (Eigen::Index i = 0; i < m.rows(); ++i) m.row(i) = b;
+}
+
+// The four tensors of a gated recurrent layer with `gates` gates (rows gates * H), registered
+// under PyTorch's names and initialised as PyTorch does, U(+-1/sqrt(H)) for all four.
+template <typename T>
+std::array<Parameter<T>*, 4> AddRecurrentWeights(ParameterSet<T>& params, const std::string& name,
+                                                 int gates, int input_size, int hidden_size,
+                                                 std::mt19937_64& rng) {
+  MPDM_CHECK_ARGUMENT(input_size > 0 && hidden_size > 0, name,
+                      "sizes must be positive, got input " + std::to_string(input_size) +
+                          ", hidden " + std::to_string(hidden_size));
+  const int g = gates * hidden_size;
+  const std::array<Parameter<T>*, 4> w = {&params.Add(name + ".weight_ih", g, input_size),
+                                          &params.Add(name + ".weight_hh", g, hidden_size),
+                                          &params.Add(name + ".bias_ih", 1, g),
+                                          &params.Add(name + ".bias_hh", 1, g)};
+  const double k = 1.0 / std::sqrt(static_cast<double>(hidden_size));
+  for (Parameter<T>* p : w)
+    for (Eigen::Index i = 0; i < p->value.size(); ++i)
+      p->value.data()[i] = static_cast<T>(UniformDraw(rng, -k, k));
+  return w;
+}
+
+void CheckSequence(const std::string& name, Eigen::Index cols, int steps, int input_size) {
+  MPDM_CHECK_ARGUMENT(steps >= 1, name, "needs at least one step");
+  MPDM_CHECK_ARGUMENT(cols == static_cast<Eigen::Index>(steps) * input_size, name,
+                      "input has " + std::to_string(cols) + " columns, expected " +
+                          std::to_string(steps) + " steps x " + std::to_string(input_size));
+}
+
+template <typename T>
+void CheckStateGradients(const std::string& name, const ConstRef<T>& dh_last,
+                         const Matrix<T>* dh_all, int batch, int steps, int hidden) {
+  MPDM_CHECK_ARGUMENT(dh_last.rows() == batch && dh_last.cols() == hidden, name,
+                      "state gradient is " + Shape(dh_last.rows(), dh_last.cols()) + ", expected " +
+                          Shape(batch, hidden));
+  MPDM_CHECK_ARGUMENT(dh_all == nullptr || (dh_all->rows() == batch &&
+                                            dh_all->cols() == Eigen::Index{steps} * hidden),
+                      name, "all-states gradient has the wrong shape");
+}
+
+// The end of backpropagation through time, the same for every gated layer: dgi are the input
+// projections' pre-activation gradients, vehicle-major ((batch * steps) x gates H, with the frames
+// x), dgh the hidden projections', step-major (with hprev, the states before each step).
+template <typename T>
+void AccumulateRecurrentGradients(const Matrix<T>& x, const Matrix<T>& dgi, const Matrix<T>& dgh,
+                                  const Matrix<T>& hprev, int batch, int steps, Parameter<T>& w_ih,
+                                  Parameter<T>& w_hh, Parameter<T>& b_ih, Matrix<T>* dx) {
+  // Step 0 starts from h_0 = 0: it adds nothing to weight_hh's gradient.
+  if (steps > 1) {
+    const Eigen::Index rows = Eigen::Index{steps - 1} * batch;
+    w_hh.grad.noalias() += dgh.bottomRows(rows).transpose() * hprev.bottomRows(rows);
+  }
+  const Eigen::Index in = w_ih.value.cols();
+  const Eigen::Map<const Matrix<T>> frames(x.data(), Eigen::Index{batch} * steps, in);
+  w_ih.grad.noalias() += dgi.transpose() * frames;
+  b_ih.grad.row(0) += dgi.colwise().sum();
+  if (dx != nullptr) {
+    dx->resize(batch, Eigen::Index{steps} * in);
+    Eigen::Map<Matrix<T>> dframes(dx->data(), Eigen::Index{batch} * steps, in);
+    dframes.noalias() = dgi * w_ih.value;
+  }
 }
 
 }  // namespace
@@ -170,26 +233,16 @@ template <typename T>
 Gru<T>::Gru(ParameterSet<T>& params, const std::string& name, int input_size, int hidden_size,
             std::mt19937_64& rng)
     : in_(input_size), hidden_(hidden_size) {
-  MPDM_CHECK_ARGUMENT(input_size > 0 && hidden_size > 0, name,
-                      "sizes must be positive, got input " + std::to_string(input_size) +
-                          ", hidden " + std::to_string(hidden_size));
-  const int g = 3 * hidden_size;
-  w_ih_ = &params.Add(name + ".weight_ih", g, input_size);
-  w_hh_ = &params.Add(name + ".weight_hh", g, hidden_size);
-  b_ih_ = &params.Add(name + ".bias_ih", 1, g);
-  b_hh_ = &params.Add(name + ".bias_hh", 1, g);
-  const double k = 1.0 / std::sqrt(static_cast<double>(hidden_size));
-  for (Parameter<T>* p : {w_ih_, w_hh_, b_ih_, b_hh_})
-    for (Eigen::Index i = 0; i < p->value.size(); ++i)
-      p->value.data()[i] = static_cast<T>(UniformDraw(rng, -k, k));
+  const auto w = AddRecurrentWeights(params, name, 3, input_size, hidden_size, rng);
+  w_ih_ = w[0];
+  w_hh_ = w[1];
+  b_ih_ = w[2];
+  b_hh_ = w[3];
 }
 
 template <typename T>
 void Gru<T>::Forward(const ConstRef<T>& x, int steps, Matrix<T>& h_last, Matrix<T>* h_all) {
-  MPDM_CHECK_ARGUMENT(steps >= 1, w_ih_->name, "needs at least one step");
-  MPDM_CHECK_ARGUMENT(x.cols() == static_cast<Eigen::Index>(steps) * in_, w_ih_->name,
-                      "input has " + std::to_string(x.cols()) + " columns, expected " +
-                          std::to_string(steps) + " steps x " + std::to_string(in_));
+  CheckSequence(w_ih_->name, x.cols(), steps, in_);
   const int batch = static_cast<int>(x.rows());
   const int hs = hidden_, g = 3 * hidden_;
   batch_ = batch;
@@ -267,12 +320,7 @@ void Gru<T>::Backward(const ConstRef<T>& dh_last, const Matrix<T>* dh_all, Matri
   if (!training_) throw std::logic_error(w_ih_->name + ": Backward in inference mode");
   MPDM_CHECK_ARGUMENT(steps_ > 0, w_ih_->name, "Backward before Forward");
   const int batch = batch_, steps = steps_, hs = hidden_, g = 3 * hidden_;
-  MPDM_CHECK_ARGUMENT(dh_last.rows() == batch && dh_last.cols() == hs, w_ih_->name,
-                      "state gradient is " + Shape(dh_last.rows(), dh_last.cols()) + ", expected " +
-                          Shape(batch, hs));
-  MPDM_CHECK_ARGUMENT(
-      dh_all == nullptr || (dh_all->rows() == batch && dh_all->cols() == Eigen::Index{steps} * hs),
-      w_ih_->name, "all-states gradient has the wrong shape");
+  CheckStateGradients(w_ih_->name, dh_last, dh_all, batch, steps, hs);
 
   // dgi_ is vehicle-major like gi_ (one product with the frames below), dgh_ step-major like the
   // caches (one product with hprev_).
@@ -301,20 +349,8 @@ void Gru<T>::Backward(const ConstRef<T>& dh_last, const Matrix<T>* dh_all, Matri
       dh.noalias() += dgh_t * w_hh_->value;
     }
   }
-  // Step 0 starts from h_0 = 0: it adds nothing to weight_hh's gradient.
-  if (steps > 1) {
-    const Eigen::Index rows = Eigen::Index{steps - 1} * batch;
-    w_hh_->grad.noalias() += dgh.bottomRows(rows).transpose() * hprev_.bottomRows(rows);
-  }
   b_hh_->grad.row(0) += dgh.colwise().sum();
-  const Eigen::Map<const Matrix<T>> frames(x_.data(), Eigen::Index{batch} * steps, in_);
-  w_ih_->grad.noalias() += dgi.transpose() * frames;
-  b_ih_->grad.row(0) += dgi.colwise().sum();
-  if (dx != nullptr) {
-    dx->resize(batch, Eigen::Index{steps} * in_);
-    Eigen::Map<Matrix<T>> dframes(dx->data(), Eigen::Index{batch} * steps, in_);
-    dframes.noalias() = dgi * w_ih_->value;
-  }
+  AccumulateRecurrentGradients(x_, dgi, dgh, hprev_, batch, steps, *w_ih_, *w_hh_, *b_ih_, dx);
   steps_ = 0;  // gi_ now holds gradients: a second Backward needs a new Forward
 }
 
@@ -327,6 +363,266 @@ void Gru<T>::BackwardSteps(const ConstRef<T>& dh_last, const Matrix<T>* dh_all,
   if (dxs == nullptr) return;
   dxs->resize(steps);
   for (int t = 0; t < steps; ++t) (*dxs)[t] = dx.middleCols(Eigen::Index{t} * in_, in_);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Lstm
+
+template <typename T>
+Lstm<T>::Lstm(ParameterSet<T>& params, const std::string& name, int input_size, int hidden_size,
+              std::mt19937_64& rng)
+    : in_(input_size), hidden_(hidden_size) {
+  const auto w = AddRecurrentWeights(params, name, 4, input_size, hidden_size, rng);
+  w_ih_ = w[0];
+  w_hh_ = w[1];
+  b_ih_ = w[2];
+  b_hh_ = w[3];
+}
+
+template <typename T>
+void Lstm<T>::Forward(const ConstRef<T>& x, int steps, Matrix<T>& h_last, Matrix<T>* h_all) {
+  CheckSequence(w_ih_->name, x.cols(), steps, in_);
+  const int batch = static_cast<int>(x.rows());
+  const int hs = hidden_, g = 4 * hidden_;
+  batch_ = batch;
+  steps_ = steps;
+  const T* xdata = x.data();
+  if (training_ || x.outerStride() != x.cols()) {
+    x_ = x;
+    xdata = x_.data();
+  }
+  // All steps' input projections and both biases in one product (see Gru::Forward).
+  const Eigen::Map<const Matrix<T>> frames(xdata, Eigen::Index{batch} * steps, in_);
+  gi_.resize(frames.rows(), g);
+  FillRows(gi_, b_ih_->value.row(0) + b_hh_->value.row(0));
+  gi_.noalias() += frames * w_ih_->value.transpose();
+
+  h_.setZero(batch, hs);
+  c_.setZero(batch, hs);
+  a_.resize(batch, g);
+  if (training_) {
+    const Eigen::Index rows = Eigen::Index{batch} * steps;
+    gates_.resize(rows, g);
+    tanh_c_.resize(rows, hs);
+    hprev_.resize(rows, hs);
+    cprev_.resize(rows, hs);
+  }
+  if (h_all != nullptr) h_all->resize(batch, Eigen::Index{steps} * hs);
+  for (int t = 0; t < steps; ++t) {
+    const ConstStrided<T> gi(gi_.data() + Eigen::Index{t} * g, batch, g,
+                             Eigen::OuterStride<>(Eigen::Index{steps} * g));
+    a_ = gi;
+    if (t > 0) a_.noalias() += h_ * w_hh_->value.transpose();  // h_0 = 0
+    if (training_) {
+      const Eigen::Index row0 = Eigen::Index{t} * batch;
+      hprev_.middleRows(row0, batch) = h_;
+      cprev_.middleRows(row0, batch) = c_;
+    }
+    a_.leftCols(2 * hs) = a_.leftCols(2 * hs).array().logistic().matrix();          // i, f
+    a_.middleCols(2 * hs, hs) = a_.middleCols(2 * hs, hs).array().tanh().matrix();  // g
+    a_.rightCols(hs) = a_.rightCols(hs).array().logistic().matrix();                // o
+    c_.array() = a_.middleCols(hs, hs).array() * c_.array() +
+                 a_.leftCols(hs).array() * a_.middleCols(2 * hs, hs).array();
+    if (training_) {
+      const Eigen::Index row0 = Eigen::Index{t} * batch;
+      gates_.middleRows(row0, batch) = a_;
+      auto tc = tanh_c_.middleRows(row0, batch);
+      tc = c_.array().tanh().matrix();
+      h_.array() = a_.rightCols(hs).array() * tc.array();
+    } else {
+      h_.array() = a_.rightCols(hs).array() * c_.array().tanh();
+    }
+    if (h_all != nullptr) h_all->middleCols(Eigen::Index{t} * hs, hs) = h_;
+  }
+  h_last = h_;
+}
+
+template <typename T>
+void Lstm<T>::Backward(const ConstRef<T>& dh_last, const Matrix<T>* dh_all, Matrix<T>* dx) {
+  if (!training_) throw std::logic_error(w_ih_->name + ": Backward in inference mode");
+  MPDM_CHECK_ARGUMENT(steps_ > 0, w_ih_->name, "Backward before Forward");
+  const int batch = batch_, steps = steps_, hs = hidden_, g = 4 * hidden_;
+  CheckStateGradients(w_ih_->name, dh_last, dh_all, batch, steps, hs);
+  // Pre-activation gradients, vehicle-major in gi_'s storage (one product with the frames) and
+  // step-major (one product with hprev_): the same numbers in two orders.
+  Matrix<T>& dgi = gi_;
+  Matrix<T> da(Eigen::Index{steps} * batch, g);
+  Matrix<T> dh = dh_last;
+  Matrix<T> dc = Matrix<T>::Zero(batch, hs);
+  for (int t = steps - 1; t >= 0; --t) {
+    if (dh_all != nullptr) dh += dh_all->middleCols(Eigen::Index{t} * hs, hs);
+    const Eigen::Index row0 = Eigen::Index{t} * batch;
+    const auto gates = gates_.middleRows(row0, batch);
+    const auto i = gates.leftCols(hs).array();
+    const auto f = gates.middleCols(hs, hs).array();
+    const auto gg = gates.middleCols(2 * hs, hs).array();
+    const auto o = gates.rightCols(hs).array();
+    const auto tc = tanh_c_.middleRows(row0, batch).array();
+    const auto cp = cprev_.middleRows(row0, batch).array();
+    auto da_t = da.middleRows(row0, batch);
+    dc.array() += dh.array() * o * (T(1) - tc.square());
+    da_t.leftCols(hs).array() = dc.array() * gg * i * (T(1) - i);
+    da_t.middleCols(hs, hs).array() = dc.array() * cp * f * (T(1) - f);
+    da_t.middleCols(2 * hs, hs).array() = dc.array() * i * (T(1) - gg.square());
+    da_t.rightCols(hs).array() = dh.array() * tc * o * (T(1) - o);
+    Strided<T> dgi_t(dgi.data() + Eigen::Index{t} * g, batch, g,
+                     Eigen::OuterStride<>(Eigen::Index{steps} * g));
+    dgi_t = da_t;
+    if (t > 0) {
+      dc.array() *= f;
+      dh.noalias() = da_t * w_hh_->value;
+    }
+  }
+  b_hh_->grad.row(0) += da.colwise().sum();  // both biases enter every gate alike
+  AccumulateRecurrentGradients(x_, dgi, da, hprev_, batch, steps, *w_ih_, *w_hh_, *b_ih_, dx);
+  steps_ = 0;  // gi_ now holds gradients: a second Backward needs a new Forward
+}
+
+// ---------------------------------------------------------------------------------------------
+// Conv2d
+
+template <typename T>
+Conv2d<T>::Conv2d(ParameterSet<T>& params, const std::string& name, int in_channels,
+                  int out_channels, int kernel_h, int kernel_w, Init init, std::mt19937_64& rng)
+    : in_(in_channels), out_(out_channels), kh_(kernel_h), kw_(kernel_w) {
+  MPDM_CHECK_ARGUMENT(in_channels > 0 && out_channels > 0 && kernel_h > 0 && kernel_w > 0, name,
+                      "channels and kernel sizes must be positive");
+  const int fan_in = in_channels * kernel_h * kernel_w;
+  w_ = &params.Add(name + ".weight", out_channels, fan_in);
+  b_ = &params.Add(name + ".bias", 1, out_channels);
+  const int fan_out = out_channels * kernel_h * kernel_w;
+  const double bound =
+      init == Init::kHe ? std::sqrt(6.0 / fan_in) : std::sqrt(6.0 / (fan_in + fan_out));
+  for (Eigen::Index i = 0; i < w_->value.size(); ++i)
+    w_->value.data()[i] = static_cast<T>(UniformDraw(rng, -bound, bound));
+}
+
+template <typename T>
+void Conv2d<T>::Forward(const ConstRef<T>& x, int height, int width, Matrix<T>& y) {
+  MPDM_CHECK_ARGUMENT(
+      height >= kh_ && width >= kw_, w_->name,
+      "map " + Shape(height, width) + " is smaller than the kernel " + Shape(kh_, kw_));
+  MPDM_CHECK_ARGUMENT(x.cols() == Eigen::Index{in_} * height * width, w_->name,
+                      "input has " + std::to_string(x.cols()) + " columns, expected " +
+                          std::to_string(in_) + " channels x " + Shape(height, width));
+  const int ho = height - kh_ + 1, wo = width - kw_ + 1, positions = ho * wo;
+  batch_ = static_cast<int>(x.rows());
+  height_ = height;
+  width_ = width;
+  cols_.resize(Eigen::Index{batch_} * positions, Eigen::Index{in_} * kh_ * kw_);
+  for (int b = 0; b < batch_; ++b) {
+    for (int r = 0; r < ho; ++r) {
+      for (int s = 0; s < wo; ++s) {
+        T* row = cols_.row((Eigen::Index{b} * ho + r) * wo + s).data();
+        for (int c = 0; c < in_; ++c)
+          for (int u = 0; u < kh_; ++u)
+            for (int v = 0; v < kw_; ++v)
+              *row++ = x(b, (Eigen::Index{c} * height + r + u) * width + s + v);
+      }
+    }
+  }
+  out_rows_.resize(cols_.rows(), out_);
+  FillRows(out_rows_, b_->value.row(0));
+  out_rows_.noalias() += cols_ * w_->value.transpose();
+  y.resize(batch_, Eigen::Index{out_} * positions);
+  for (int b = 0; b < batch_; ++b) {
+    // The item's positions x K block, transposed to channel-major.
+    const auto block = out_rows_.middleRows(Eigen::Index{b} * positions, positions);
+    Eigen::Map<Matrix<T>>(y.row(b).data(), out_, positions) = block.transpose();
+  }
+  if (!training_) cols_.resize(0, cols_.cols());
+}
+
+template <typename T>
+void Conv2d<T>::Backward(const ConstRef<T>& dy, Matrix<T>* dx) {
+  if (!training_) throw std::logic_error(w_->name + ": Backward in inference mode");
+  const int ho = height_ - kh_ + 1, wo = width_ - kw_ + 1, positions = ho * wo;
+  MPDM_CHECK_ARGUMENT(dy.rows() == batch_ && dy.cols() == Eigen::Index{out_} * positions, w_->name,
+                      "output gradient is " + Shape(dy.rows(), dy.cols()) + ", expected " +
+                          Shape(batch_, Eigen::Index{out_} * positions));
+  Matrix<T>& dout = out_rows_;  // the forward outputs are not needed any more
+  for (int b = 0; b < batch_; ++b) {
+    const Eigen::Map<const Matrix<T>, 0, Eigen::OuterStride<>> item(
+        dy.row(b).data(), out_, positions, Eigen::OuterStride<>(positions));
+    dout.middleRows(Eigen::Index{b} * positions, positions) = item.transpose();
+  }
+  w_->grad.noalias() += dout.transpose() * cols_;
+  b_->grad.row(0) += dout.colwise().sum();
+  if (dx == nullptr) return;
+  const Matrix<T> dcols = dout * w_->value;
+  dx->setZero(batch_, Eigen::Index{in_} * height_ * width_);
+  for (int b = 0; b < batch_; ++b) {
+    for (int r = 0; r < ho; ++r) {
+      for (int s = 0; s < wo; ++s) {
+        const T* row = dcols.row((Eigen::Index{b} * ho + r) * wo + s).data();
+        for (int c = 0; c < in_; ++c)
+          for (int u = 0; u < kh_; ++u)
+            for (int v = 0; v < kw_; ++v)
+              (*dx)(b, (Eigen::Index{c} * height_ + r + u) * width_ + s + v) += *row++;
+      }
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// MaxPool2d
+
+template <typename T>
+MaxPool2d<T>::MaxPool2d(int kernel_h, int kernel_w, int pad_h, int pad_w)
+    : kh_(kernel_h), kw_(kernel_w), ph_(pad_h), pw_(pad_w) {
+  MPDM_CHECK_ARGUMENT(kernel_h > 0 && kernel_w > 0, "MaxPool2d", "kernel sizes must be positive");
+  MPDM_CHECK_ARGUMENT(pad_h >= 0 && pad_h < kernel_h && pad_w >= 0 && pad_w < kernel_w, "MaxPool2d",
+                      "padding must be in [0, kernel)");
+}
+
+template <typename T>
+void MaxPool2d<T>::Forward(const ConstRef<T>& x, int channels, int height, int width,
+                           Matrix<T>& y) {
+  MPDM_CHECK_ARGUMENT(
+      channels > 0 && height + 2 * ph_ >= kh_ && width + 2 * pw_ >= kw_, "MaxPool2d",
+      "map " + Shape(height, width) + " is smaller than the kernel " + Shape(kh_, kw_));
+  MPDM_CHECK_ARGUMENT(x.cols() == Eigen::Index{channels} * height * width, "MaxPool2d",
+                      "input has " + std::to_string(x.cols()) + " columns, expected " +
+                          std::to_string(channels) + " channels x " + Shape(height, width));
+  const int ho = OutHeight(height), wo = OutWidth(width);
+  const Eigen::Index out_cols = Eigen::Index{channels} * ho * wo;
+  in_cols_ = x.cols();
+  y.resize(x.rows(), out_cols);
+  if (training_) argmax_.resize(static_cast<std::size_t>(x.rows() * out_cols));
+  // With pad < kernel and stride = kernel every window holds at least one real entry.
+  for (Eigen::Index b = 0; b < x.rows(); ++b) {
+    for (int c = 0; c < channels; ++c) {
+      for (int r = 0; r < ho; ++r) {
+        for (int s = 0; s < wo; ++s) {
+          const int r0 = std::max(r * kh_ - ph_, 0), r1 = std::min(r * kh_ - ph_ + kh_, height);
+          const int s0 = std::max(s * kw_ - pw_, 0), s1 = std::min(s * kw_ - pw_ + kw_, width);
+          Eigen::Index best = (Eigen::Index{c} * height + r0) * width + s0;
+          for (int u = r0; u < r1; ++u) {
+            for (int v = s0; v < s1; ++v) {
+              const Eigen::Index col = (Eigen::Index{c} * height + u) * width + v;
+              if (x(b, col) > x(b, best)) best = col;
+            }
+          }
+          const Eigen::Index out = (Eigen::Index{c} * ho + r) * wo + s;
+          y(b, out) = x(b, best);
+          if (training_) argmax_[static_cast<std::size_t>(b * out_cols + out)] = best;
+        }
+      }
+    }
+  }
+}
+
+template <typename T>
+void MaxPool2d<T>::Backward(const ConstRef<T>& dy, Matrix<T>& dx) {
+  if (!training_) throw std::logic_error("MaxPool2d: Backward in inference mode");
+  const Eigen::Index out_cols = dy.rows() > 0 ? dy.cols() : 0;
+  MPDM_CHECK_ARGUMENT(
+      static_cast<std::size_t>(dy.rows() * out_cols) == argmax_.size(), "MaxPool2d",
+      "output gradient is " + Shape(dy.rows(), dy.cols()) + ", not the shape of the last Forward");
+  dx.setZero(dy.rows(), in_cols_);
+  for (Eigen::Index b = 0; b < dy.rows(); ++b)
+    for (Eigen::Index k = 0; k < out_cols; ++k)
+      dx(b, argmax_[static_cast<std::size_t>(b * out_cols + k)]) += dy(b, k);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -489,6 +785,12 @@ template class Relu<float>;
 template class Relu<double>;
 template class Gru<float>;
 template class Gru<double>;
+template class Lstm<float>;
+template class Lstm<double>;
+template class Conv2d<float>;
+template class Conv2d<double>;
+template class MaxPool2d<float>;
+template class MaxPool2d<double>;
 template class Adam<float>;
 template class Adam<double>;
 

@@ -290,6 +290,163 @@ TEST(GruTest, RejectsWrongShapes) {
   EXPECT_THROW(gru.Backward(Md::Zero(2, 2), nullptr, nullptr), std::invalid_argument);
 }
 
+TEST(LstmTest, MatchesTheGateEquationsByHand) {
+  // One input, one hidden unit, two steps: c' = f c + i g, h' = o tanh(c'), gates i, f, g, o.
+  ParameterSet<double> params;
+  std::mt19937_64 rng(30);
+  Lstm<double> lstm(params, "lstm", 1, 1, rng);
+  params[0].value << 0.5, -0.3, 0.8, 0.4;  // weight_ih: i, f, g, o
+  params[1].value << 0.2, 0.7, -0.6, 0.1;  // weight_hh
+  params[2].value << 0.1, 0.2, -0.1, 0.05;
+  params[3].value << -0.2, 0.05, 0.3, -0.15;
+  Md x(1, 2), h;
+  x << 1.5, -0.7;
+  lstm.Forward(x, 2, h);
+  auto sigma = [](double v) { return 1 / (1 + std::exp(-v)); };
+  double hs = 0, cs = 0;
+  for (double in : {1.5, -0.7}) {
+    const double i = sigma(0.5 * in + 0.1 + 0.2 * hs - 0.2);
+    const double f = sigma(-0.3 * in + 0.2 + 0.7 * hs + 0.05);
+    const double g = std::tanh(0.8 * in - 0.1 - 0.6 * hs + 0.3);
+    const double o = sigma(0.4 * in + 0.05 + 0.1 * hs - 0.15);
+    cs = f * cs + i * g;
+    hs = o * std::tanh(cs);
+  }
+  EXPECT_NEAR(h(0, 0), hs, 1e-15);
+}
+
+TEST(LstmTest, GradientsThroughTimeOfParametersAndInputs) {
+  const int batch = 3, in = 3, hidden = 4, steps = 5;
+  ParameterSet<double> params;
+  std::mt19937_64 rng(31);
+  Lstm<double> lstm(params, "lstm", in, hidden, rng);
+  ASSERT_EQ(params.size(), 4);
+  EXPECT_EQ(params[0].name, "lstm.weight_ih");
+  EXPECT_EQ(params[0].value.rows(), 4 * hidden);
+  EXPECT_EQ(params[1].name, "lstm.weight_hh");
+  EXPECT_EQ(params[1].value.cols(), hidden);
+  EXPECT_EQ(params[3].name, "lstm.bias_hh");
+  Md x = RandomMatrix(batch, steps * in, rng, 2.0);
+  const Md g_last = RandomMatrix(batch, hidden, rng);
+  const Md g_all = RandomMatrix(batch, steps * hidden, rng);
+  auto loss = [&] {
+    Md last, every;
+    lstm.Forward(x, steps, last, &every);
+    return Contract(g_last, last) + Contract(g_all, every);
+  };
+  Md h, h_all, dx;
+  lstm.Forward(x, steps, h, &h_all);
+  EXPECT_EQ(h, h_all.rightCols(hidden));
+  params.ZeroGrad();
+  lstm.Backward(g_last, &g_all, &dx);
+  std::vector<Md> analytic;
+  for (int i = 0; i < params.size(); ++i) analytic.push_back(params[i].grad);
+  for (int i = 0; i < params.size(); ++i)
+    ExpectGradient(loss, params[i].value, analytic[i], params[i].name);
+  ExpectGradient(loss, x, dx, "input");
+  lstm.Forward(x, steps, h);
+  lstm.Backward(g_last, nullptr, nullptr);
+  EXPECT_THROW(lstm.Backward(g_last, nullptr, nullptr), std::invalid_argument);  // consumed
+}
+
+TEST(LstmTest, FloatAgreesWithDoubleAndInferenceMatchesTraining) {
+  ParameterSet<double> pd;
+  ParameterSet<float> pf;
+  std::mt19937_64 rd(32), rf(32);
+  Lstm<double> ld(pd, "lstm", 6, 8, rd);
+  Lstm<float> lf(pf, "lstm", 6, 8, rf);
+  std::mt19937_64 rng(33);
+  const Md x = RandomMatrix(5, 20 * 6, rng);
+  Md hd, hi;
+  Matrix<float> hf;
+  ld.Forward(x, 20, hd);
+  lf.Forward(x.cast<float>(), 20, hf);
+  EXPECT_LT((hf.cast<double>() - hd).cwiseAbs().maxCoeff(), 1e-5);
+  ld.set_training(false);
+  ld.Forward(x, 20, hi);
+  EXPECT_EQ(hi, hd);
+  EXPECT_THROW(ld.Backward(Md::Zero(5, 8), nullptr, nullptr), std::logic_error);
+  EXPECT_THROW(ld.Forward(Md::Zero(2, 7), 2, hd), std::invalid_argument);
+}
+
+TEST(Conv2dTest, ForwardIsTheCrossCorrelationByHand) {
+  // One 1 x 3 x 3 map, two output channels of a 2 x 2 kernel: every output entry written out.
+  ParameterSet<double> params;
+  std::mt19937_64 rng(34);
+  Conv2d<double> conv(params, "conv", 1, 2, 2, 2, Init::kHe, rng);
+  ASSERT_EQ(conv.weight().value.rows(), 2);
+  ASSERT_EQ(conv.weight().value.cols(), 4);
+  conv.weight().value << 1, 0, 0, -1,  // x[r][s] - x[r+1][s+1]
+      0, 2, 1, 0;                      // 2 x[r][s+1] + x[r+1][s]
+  conv.bias().value << 0.5, -1;
+  Md x(1, 9), y;
+  x << 1, 2, 3, 4, 5, 6, 7, 8, 10;
+  conv.Forward(x, 3, 3, y);
+  Md expected(1, 8);
+  expected << 1 - 5 + 0.5, 2 - 6 + 0.5, 4 - 8 + 0.5, 5 - 10 + 0.5,  // channel 0, rows 0-1
+      4 + 4 - 1, 6 + 5 - 1, 10 + 7 - 1, 12 + 8 - 1;                 // channel 1
+  EXPECT_TRUE(y.isApprox(expected, 1e-15)) << y;
+  EXPECT_THROW(conv.Forward(Md::Zero(1, 8), 3, 3, y), std::invalid_argument);
+  EXPECT_THROW(conv.Forward(Md::Zero(1, 2), 1, 2, y), std::invalid_argument);  // map < kernel
+}
+
+TEST(Conv2dTest, GradientsOfWeightsBiasAndInput) {
+  // Multi-channel, non-square kernel and map, several batch items.
+  const int batch = 3, c = 2, k = 4, h = 5, w = 3, kh = 3, kw = 2;
+  ParameterSet<double> params;
+  std::mt19937_64 rng(35);
+  Conv2d<double> conv(params, "conv", c, k, kh, kw, Init::kXavier, rng);
+  conv.bias().value = RandomMatrix(1, k, rng);
+  Md x = RandomMatrix(batch, c * h * w, rng);
+  const Md g = RandomMatrix(batch, k * (h - kh + 1) * (w - kw + 1), rng);
+  auto loss = [&] {
+    Md out;
+    conv.Forward(x, h, w, out);
+    return Contract(g, out);
+  };
+  Md y, dx;
+  conv.Forward(x, h, w, y);
+  ASSERT_EQ(y.cols(), g.cols());
+  params.ZeroGrad();
+  conv.Backward(g, &dx);
+  const Md dw = conv.weight().grad, db = conv.bias().grad;
+  ExpectGradient(loss, conv.weight().value, dw, "weight");
+  ExpectGradient(loss, conv.bias().value, db, "bias");
+  ExpectGradient(loss, x, dx, "input");
+}
+
+TEST(MaxPool2dTest, ForwardWithPaddingAndGradientToTheMaximum) {
+  // A 2-channel 5 x 2 map, 2 x 1 windows, one row of padding: rows {0}, {1, 2}, {3, 4}.
+  MaxPool2d<double> pool(2, 1, 1, 0);
+  EXPECT_EQ(pool.OutHeight(5), 3);
+  EXPECT_EQ(pool.OutWidth(2), 2);
+  Md x(1, 20), y;
+  x << 1, -2, 3, 4, 0, 9, -1, -3, 5, 8,        // channel 0, row-major
+      -7, -6, -5, -8, -9, -1, -2, -3, -4, -5;  // channel 1
+  pool.Forward(x, 2, 5, 2, y);
+  Md expected(1, 12);
+  expected << 1, -2, 3, 9, 5, 8, -7, -6, -5, -1, -2, -3;
+  EXPECT_EQ(y, expected);
+  // Gradient check on distinct random inputs (no ties, so the maximum is differentiable).
+  std::mt19937_64 rng(36);
+  MaxPool2d<double> p2(2, 2, 1, 0);
+  Md xr = RandomMatrix(3, 2 * 7 * 4, rng);
+  const Md g = RandomMatrix(3, 2 * p2.OutHeight(7) * p2.OutWidth(4), rng);
+  Md out, dx;
+  p2.Forward(xr, 2, 7, 4, out);
+  ASSERT_EQ(out.cols(), g.cols());
+  p2.Backward(g, dx);
+  auto loss = [&] {
+    MaxPool2d<double> probe(2, 2, 1, 0);
+    Md o;
+    probe.Forward(xr, 2, 7, 4, o);
+    return Contract(g, o);
+  };
+  ExpectGradient(loss, xr, dx, "input");
+  EXPECT_THROW(MaxPool2d<double>(2, 1, 2, 0), std::invalid_argument);
+  EXPECT_THROW(pool.Forward(Md::Zero(1, 7), 2, 5, 2, y), std::invalid_argument);
+}
+
 TEST(SoftmaxNllTest, ValueIsTheWeightedMeanNegativeLogLikelihood) {
   Md logits(2, 3);
   logits << 1, 2, 3, 0, 0, 0;

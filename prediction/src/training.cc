@@ -65,7 +65,7 @@ double EvaluateNll(BehaviorNet<float>& net, const BehaviorDataset& ds,
   double sum = 0;
   for (std::size_t b = 0; b < ids.size(); b += static_cast<std::size_t>(batch_size)) {
     const std::size_t n = std::min(ids.size() - b, static_cast<std::size_t>(batch_size));
-    ds.Gather(std::span(ids).subspan(b, n), norm, batch, false);
+    ds.Gather(std::span(ids).subspan(b, n), norm, batch, net.needs_grid());
     net.Forward(batch, logits);
     sum += static_cast<double>(nn::SoftmaxNll<float>(logits, batch.label, nullptr)) *
            static_cast<double>(n);
@@ -197,7 +197,8 @@ TrainResult TrainBehaviorModel(const BehaviorDataset& ds, const TrainOptions& op
           static_cast<std::size_t>(step) * static_cast<std::size_t>(options.batch_size);
       const std::size_t n =
           std::min(train.size() - b, static_cast<std::size_t>(options.batch_size));
-      ds.Gather(std::span(train).subspan(b, n), model.normalization, batch, false);
+      ds.Gather(std::span(train).subspan(b, n), model.normalization, batch,
+                model.net->needs_grid());
       std::vector<float> weights(n);
       double denominator = 0;
       for (std::size_t i = 0; i < n; ++i) {
@@ -301,7 +302,7 @@ std::vector<PredictionRow> PredictSamples(const BehaviorModel& model, const Beha
   double net_seconds = 0;
   for (std::size_t b = 0; b < ids.size(); b += static_cast<std::size_t>(batch_size)) {
     const std::size_t n = std::min(ids.size() - b, static_cast<std::size_t>(batch_size));
-    ds.Gather(std::span(ids).subspan(b, n), model.normalization, batch, false);
+    ds.Gather(std::span(ids).subspan(b, n), model.normalization, batch, model.net->needs_grid());
     const Clock::time_point t0 = Clock::now();
     model.net->Forward(batch, logits);
     logits /= static_cast<float>(model.temperature);

@@ -1,6 +1,7 @@
 #pragma once
-// The behaviour networks: VBIN (Ding, Chen & Shen, ICRA 2019) and its ablation VLSTM, behind one
-// interface so that training, evaluation and the planner treat every model alike.
+// The behaviour networks: VBIN (Ding, Chen & Shen, ICRA 2019), its ablation VLSTM and the paper's
+// three baselines SLSTM, CLSTM and SIMP, behind one interface so that training, evaluation and
+// the planner treat every model alike.
 //
 // VBIN (paper Table II, sizes of the default BehaviorNetConfig):
 //   encoder  GRU r = 48 over the 6 maneuver features x 20 frames of every vehicle row the batch's
@@ -22,6 +23,25 @@
 // Parameter names (PyTorch's conventions, see nn.h): "encoder.weight_ih", "encoder.weight_hh",
 // "encoder.bias_ih", "encoder.bias_hh", "fc0.weight", "fc0.bias", ... "fc5.bias" (VLSTM: encoder,
 // fc4, fc5).
+//
+// The baselines (paper Sec. V-B), with the sizes and parameter names of Deo & Trivedi's public
+// implementation (conv-social-pooling), which the paper used for SLSTM and CLSTM. Both read the
+// social-pooling grid (BehaviorBatch::grid_row, needs_grid()) and share everything but the pooling:
+//   encoder  ip_emb 6->32 per frame, ReLU -> enc_lstm LSTM 64 over the 20 frames, for the target
+//            and every grid occupant, each vehicle encoded once: h_v
+//   dynamics dyn_emb 64->32, ReLU on the target's h_i
+//   social   the 13 x 3 grid of occupants' h_v (zeros where empty), channel-major 64 x 13 x 3
+//   pooling  SLSTM (Alahi et al. 2016): flattened (2496) -> soc_fc 2496->80, ReLU;
+//            CLSTM (Deo & Trivedi 2018): soc_conv 3x3 64->64, ReLU -> conv_3x1 64->16, ReLU ->
+//            2x1 max pooling (padding 1, as Deo's) -> 16 x 5 x 1 = 80
+//   output   [pooled, dynamics] (112) -> op_lat 112->3: logits
+// Deo's LeakyReLU(0.1) is a ReLU here (the only activation of nn.h besides the gates).
+// SLSTM's pooled width equals CLSTM's, so the two differ only in how the grid is pooled.
+//   SIMP (Hu, Zhan & Tomizuka 2018, intention part): the 5 insertion areas' features
+//            (BehaviorBatch::areas, 8 each) -> area_fc1 8->64, ReLU -> area_fc2 64->64, ReLU ->
+//            area_score 64->1, the same network for every area; softmax over the valid areas
+//            (area_valid), and each behaviour's likelihood the sum over its areas (kAreaBehavior).
+//            The logits are log of those sums (softmax of them gives them back).
 
 #include <cstdint>
 #include <map>
@@ -51,6 +71,14 @@ struct BehaviorNetConfig {
   int decoder_hidden = 48;                        // fc4 output
   int classes = kBehaviors;                       // 3 (fc5 output)
   bool niu_output_relu = true;                    // ReLU after fc3 (see above)
+  // The baselines' sizes (see above).
+  int embedding = 32;           // SLSTM, CLSTM: ip_emb output
+  int lstm_encoding = 64;       // SLSTM, CLSTM: enc_lstm hidden size
+  int dynamics_embedding = 32;  // SLSTM, CLSTM: dyn_emb output
+  int social_embedding = 80;    // SLSTM: soc_fc output
+  int conv1_channels = 64;      // CLSTM: soc_conv output channels
+  int conv2_channels = 16;      // CLSTM: conv_3x1 output channels
+  int area_hidden = 64;         // SIMP: area_fc1, area_fc2 outputs
 
   bool operator==(const BehaviorNetConfig&) const = default;
 };
@@ -78,7 +106,10 @@ class BehaviorNet {
   BehaviorNet(const BehaviorNet&) = delete;
   BehaviorNet& operator=(const BehaviorNet&) = delete;
 
-  virtual std::string kind() const = 0;  // "vbin", "vlstm"
+  virtual std::string kind() const = 0;  // "vbin", "vlstm", "slstm", "clstm", "simp"
+  // Whether Forward reads BehaviorBatch::grid_row: callers that gather batches
+  // (BehaviorDataset::Gather's with_grid) fill the grid, and give its occupants rows, only then.
+  virtual bool needs_grid() const { return false; }
   const BehaviorNetConfig& config() const { return config_; }
   nn::ParameterSet<T>& parameters() { return params_; }
   const nn::ParameterSet<T>& parameters() const { return params_; }
@@ -101,6 +132,11 @@ class BehaviorNet {
   // *forward_done), dlogits of the last Forward's targets x classes.
   void CheckBackward(const nn::Matrix<T>& dlogits, int targets, bool training,
                      bool* forward_done) const;
+  // The start every Forward shares: CheckBatch, *targets = the batch's, *forward_done cleared.
+  // Returns false for a batch without targets, after writing its (0 x classes) logits and
+  // allowing the Backward of nothing (*forward_done set): the caller returns at once.
+  bool BeginForward(const BehaviorBatch& batch, bool with_neighbors, nn::Matrix<T>& logits,
+                    int* targets, bool* forward_done) const;
   nn::ParameterSet<T> params_;  // the derived class registers its layers' parameters here
 
  private:
@@ -116,11 +152,18 @@ std::unique_ptr<BehaviorNet<T>> MakeBehaviorNet(std::string_view kind,
                                                 const BehaviorNetConfig& config = {},
                                                 std::uint64_t seed = 0);
 
-// The per-kind constructors behind MakeBehaviorNet (vbin.cc, vlstm.cc).
+// The per-kind constructors behind MakeBehaviorNet (vbin.cc, vlstm.cc, slstm.cc, clstm.cc,
+// simp.cc).
 template <typename T>
 std::unique_ptr<BehaviorNet<T>> MakeVbin(const BehaviorNetConfig& config, std::uint64_t seed);
 template <typename T>
 std::unique_ptr<BehaviorNet<T>> MakeVlstm(const BehaviorNetConfig& config, std::uint64_t seed);
+template <typename T>
+std::unique_ptr<BehaviorNet<T>> MakeSlstm(const BehaviorNetConfig& config, std::uint64_t seed);
+template <typename T>
+std::unique_ptr<BehaviorNet<T>> MakeClstm(const BehaviorNetConfig& config, std::uint64_t seed);
+template <typename T>
+std::unique_ptr<BehaviorNet<T>> MakeSimp(const BehaviorNetConfig& config, std::uint64_t seed);
 
 // The targets [first, first + count) of `batch` as a batch of their own: only the vehicle rows
 // they reference (target, neighbours, grid cells), renumbered in their original order, with their

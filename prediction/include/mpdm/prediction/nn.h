@@ -8,7 +8,8 @@
 //   gradient checks. Only float and double are instantiated (in nn.cc).
 // - A batch is a row-major matrix with one row per batch item.
 // - Weights follow PyTorch's layout and names (Linear: weight out x in, bias 1 x out; GRU:
-//   weight_ih 3H x in, weight_hh 3H x H, biases 1 x 3H, gates in the order r, z, n), so a file
+//   weight_ih 3H x in, weight_hh 3H x H, biases 1 x 3H, gates in the order r, z, n; LSTM: 4H,
+//   gates i, f, g, o; Conv2d: weight K x (C kh kw)), so a file
 //   written here can be checked against, or loaded into, the PyTorch reference.
 // - Forward caches what Backward needs while the layer is in training mode (the default);
 //   set_training(false) skips the caches (inference) and makes Backward a logic error.
@@ -196,6 +197,107 @@ class Gru {
   Matrix<T> r_, z_, n_, ghn_, hprev_;
 };
 
+// Long short-term memory (Hochreiter & Schmidhuber 1997) with PyTorch's gate convention and
+// h_0 = c_0 = 0:
+//   i = sigma(W_ii x + b_ii + W_hi h + b_hi)     f = sigma(W_if x + b_if + W_hf h + b_hf)
+//   g = tanh(W_ig x + b_ig + W_hg h + b_hg)      o = sigma(W_io x + b_io + W_ho h + b_ho)
+//   c' = f * c + i * g                           h' = o * tanh(c')
+// Parameters "NAME.weight_ih" (4H x in), "NAME.weight_hh" (4H x H), "NAME.bias_ih",
+// "NAME.bias_hh" (1 x 4H), rows in the order i, f, g, o; initialised as PyTorch does,
+// U(+-1/sqrt(H)) for all four. Same batch layout and call contract as Gru (Forward and Backward).
+template <typename T>
+class Lstm {
+ public:
+  Lstm(ParameterSet<T>& params, const std::string& name, int input_size, int hidden_size,
+       std::mt19937_64& rng);
+  int input_size() const { return in_; }
+  int hidden_size() const { return hidden_; }
+  void set_training(bool training) { training_ = training; }
+
+  // As Gru::Forward: x batch x (steps * input_size) frame-major, steps >= 1; the last hidden
+  // state (batch x H) and, if h_all is non-null, all of them (batch x (steps * H)).
+  void Forward(const ConstRef<T>& x, int steps, Matrix<T>& h_last, Matrix<T>* h_all = nullptr);
+  // As Gru::Backward: once per training Forward (a second call throws std::invalid_argument).
+  // The cell state is internal: only hidden-state gradients come in.
+  void Backward(const ConstRef<T>& dh_last, const Matrix<T>* dh_all, Matrix<T>* dx);
+
+ private:
+  int in_, hidden_;
+  bool training_ = true;
+  Parameter<T>* w_ih_;
+  Parameter<T>* w_hh_;
+  Parameter<T>* b_ih_;
+  Parameter<T>* b_hh_;
+  int batch_ = 0, steps_ = 0;
+  Matrix<T> x_;   // frame-major input, viewed as (batch * steps) x in
+  Matrix<T> gi_;  // (batch * steps) x 4H, row b * steps + t: W_i x + b_i + b_h
+  Matrix<T> a_;   // batch x 4H: the current step's pre-activations
+  Matrix<T> h_, c_;
+  // Caches of training, step-major ((steps * batch) x .., block t = rows t*batch ..): the
+  // activated gates [i, f, g, o], tanh(c') and the states before the step.
+  Matrix<T> gates_, tanh_c_, hprev_, cprev_;
+};
+
+// 2-D convolution (cross-correlation, as PyTorch's Conv2d) with valid padding and stride 1 on a
+// batch of C x H x W maps, each batch row one map flattened channel-major then row-major (NCHW):
+//   y[k, r, s] = b[k] + sum_{c, u, v} W[k, c, u, v] x[c, r + u, s + v]
+// Output K x (H - kh + 1) x (W - kw + 1), flattened the same way. Parameters "NAME.weight"
+// (K x (C * kh * kw), PyTorch's K x C x kh x kw flattened) and "NAME.bias" (1 x K).
+template <typename T>
+class Conv2d {
+ public:
+  Conv2d(ParameterSet<T>& params, const std::string& name, int in_channels, int out_channels,
+         int kernel_h, int kernel_w, Init init, std::mt19937_64& rng);
+  int in_channels() const { return in_; }
+  int out_channels() const { return out_; }
+  void set_training(bool training) { training_ = training; }
+
+  // Preconditions (checked, std::invalid_argument): height >= kernel_h, width >= kernel_w,
+  // x.cols() == in_channels * height * width.
+  void Forward(const ConstRef<T>& x, int height, int width, Matrix<T>& y);
+  // dy: batch x (K * H_out * W_out) of the last Forward. Accumulates dW, db; writes dx if
+  // non-null.
+  void Backward(const ConstRef<T>& dy, Matrix<T>* dx);
+
+  Parameter<T>& weight() { return *w_; }
+  Parameter<T>& bias() { return *b_; }
+
+ private:
+  int in_, out_, kh_, kw_;
+  bool training_ = true;
+  Parameter<T>* w_;
+  Parameter<T>* b_;
+  int batch_ = 0, height_ = 0, width_ = 0;
+  // im2col: (batch * H_out * W_out) x (C * kh * kw), one row per output position, so that the
+  // whole batch is one matrix product.
+  Matrix<T> cols_;
+  Matrix<T> out_rows_;  // (batch * H_out * W_out) x K
+};
+
+// 2-D max pooling, stride = kernel, on the same NCHW rows as Conv2d. Each dimension is padded on
+// both sides by pad (padding never wins: windows take the max of their real entries), output
+// size (H + 2 pad_h - kh) / kh + 1 per dimension (PyTorch's MaxPool2d with floor mode).
+// Gradients go to each window's maximum (the first one on ties).
+template <typename T>
+class MaxPool2d {
+ public:
+  // Preconditions (checked): kernel sizes positive, 0 <= pad < kernel.
+  MaxPool2d(int kernel_h, int kernel_w, int pad_h = 0, int pad_w = 0);
+  void set_training(bool training) { training_ = training; }
+  int OutHeight(int height) const { return (height + 2 * ph_ - kh_) / kh_ + 1; }
+  int OutWidth(int width) const { return (width + 2 * pw_ - kw_) / kw_ + 1; }
+
+  // x: batch x (channels * height * width); every window must hold a real entry (checked).
+  void Forward(const ConstRef<T>& x, int channels, int height, int width, Matrix<T>& y);
+  void Backward(const ConstRef<T>& dy, Matrix<T>& dx);
+
+ private:
+  int kh_, kw_, ph_, pw_;
+  bool training_ = true;
+  Eigen::Index in_cols_ = 0;
+  std::vector<Eigen::Index> argmax_;  // batch x out entries: the input column of each maximum
+};
+
 // Softmax negative log-likelihood with log-sum-exp (stable for any logits):
 //   loss = sum_i w_i * (logsumexp(logits_i) - logits_i[label_i]) / D
 // with w_i = 1 if `weights` is empty, D = `denominator` if > 0, else sum_i w_i (the weighted
@@ -308,6 +410,12 @@ extern template class Relu<float>;
 extern template class Relu<double>;
 extern template class Gru<float>;
 extern template class Gru<double>;
+extern template class Lstm<float>;
+extern template class Lstm<double>;
+extern template class Conv2d<float>;
+extern template class Conv2d<double>;
+extern template class MaxPool2d<float>;
+extern template class MaxPool2d<double>;
 extern template class Adam<float>;
 extern template class Adam<double>;
 
