@@ -10,7 +10,7 @@ find_package(CycloneDDS REQUIRED)
 mpdm_add_library(dds
   SOURCES src/entities.cc src/topics.cc src/convert.cc src/tracker.cc src/node_base.cc
           src/planner_node.cc src/replay_node.cc src/sim_node.cc
-  DEPS mpdm::msgs mpdm::planner mpdm::traffic CycloneDDS::ddsc)
+  DEPS mpdm::msgs mpdm::planner mpdm::evaluation CycloneDDS::ddsc)
 # The shipped loopback configuration, found from the source tree (dds/config/loopback.xml).
 target_compile_definitions(mpdm_dds PRIVATE MPDM_DDS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config")
 

@@ -1,5 +1,7 @@
 #include "mpdm/dds/tracker.h"
 
+#include <cmath>
+
 #include <cstdio>
 #include <stdexcept>
 
@@ -14,6 +16,7 @@ SceneTracker::SceneTracker(const Road* road, TrackerOptions options)
   CheckArgument(options.max_history >= 1, "max_history", "must be >= 1");
   CheckPositive(options.forget_after_s, "forget_after_s");
   CheckPositive(options.stale_after_s, "stale_after_s");
+  CheckPositive(options.sensing_range, "sensing_range");
 }
 
 bool SceneTracker::Accept(Track& track, bool fresh, const StateSample& sample, std::uint64_t writer,
@@ -105,8 +108,12 @@ PlanningInput SceneTracker::Input() const {
   input.stamp = ego_->stamps.back();
   input.ego = ToTracked(*ego_);
   input.vehicles.reserve(vehicles_.size());
+  const VehicleState& ego = input.ego.now();
   for (const auto& [id, track] : vehicles_) {
-    if (id != ego_->id) input.vehicles.push_back(ToTracked(track));
+    if (id == ego_->id) continue;
+    TrackedVehicle v = ToTracked(track);
+    if (std::hypot(v.now().x - ego.x, v.now().y - ego.y) > options_.sensing_range) continue;
+    input.vehicles.push_back(std::move(v));
   }
   return input;
 }

@@ -46,6 +46,20 @@ TEST_F(TrackerTest, KeepsTwoSecondsOfHistoryPerVehicle) {
   EXPECT_EQ(tracker_.drops().total(), 0);
 }
 
+TEST_F(TrackerTest, OnlyVehiclesWithinSensingRangeReachThePlanner) {
+  StateSample far = At(8, 1.0);
+  far.state.x += 151.0;
+  StateSample near = At(9, 1.0);
+  near.state.x += 149.0;
+  ASSERT_TRUE(tracker_.AddVehicle(far, 1, 1.0));
+  ASSERT_TRUE(tracker_.AddVehicle(near, 1, 1.0));
+  ASSERT_TRUE(tracker_.AddEgo(At(1, 1.0), 1, 1.0));
+  const PlanningInput input = tracker_.Input();
+  ASSERT_EQ(input.vehicles.size(), 1u);
+  EXPECT_EQ(input.vehicles[0].id, 9);
+  EXPECT_EQ(tracker_.vehicle_count(), 2u);  // still tracked
+}
+
 TEST_F(TrackerTest, BadSamplesAreDroppedAndCountedByReason) {
   StateSample nan = At(3, 1.0);
   nan.state.y = std::numeric_limits<double>::quiet_NaN();

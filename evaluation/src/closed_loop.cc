@@ -13,7 +13,6 @@
 #include "mpdm/common/units.h"
 #include "mpdm/forward_sim/collision.h"
 #include "mpdm/traffic/human_driver.h"
-#include "mpdm/traffic/traffic_simulation.h"
 
 namespace mpdm {
 namespace {
@@ -28,14 +27,6 @@ double Percentile(std::vector<double> v, double q) {
   const std::size_t lo = static_cast<std::size_t>(std::floor(pos));
   const std::size_t hi = std::min(lo + 1, v.size() - 1);
   return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
-}
-
-// The scenario with plain main lanes added downstream (ramps, the bottleneck and the lanes of
-// the original section stay where they are).
-ScenarioSpec ExtendedScenario(const ClosedLoopOptions& o) {
-  ScenarioSpec spec = MakeScenario(o.scenario);
-  spec.road.length += o.road_extension;
-  return spec;
 }
 
 HumanDriverParams RuleEgoParams(double desired_speed) {
@@ -82,8 +73,7 @@ struct PlannerEgoDriver::State {
   std::map<std::int64_t, std::deque<VehicleState>> history;
   std::optional<Decision> decision;
   std::unique_ptr<Driver> executing;
-  std::vector<double> planning_ms;
-  int fallbacks = 0, deadline_hits = 0;
+  std::shared_ptr<PlanningStats> stats = std::make_shared<PlanningStats>();
   double last_t = -1;
 };
 
@@ -111,10 +101,7 @@ std::unique_ptr<Driver> PlannerEgoDriver::Clone() const {
 const Decision* PlannerEgoDriver::last_decision() const {
   return state_->decision ? &*state_->decision : nullptr;
 }
-int PlannerEgoDriver::cycles() const { return static_cast<int>(state_->planning_ms.size()); }
-int PlannerEgoDriver::fallbacks() const { return state_->fallbacks; }
-int PlannerEgoDriver::deadline_hits() const { return state_->deadline_hits; }
-const std::vector<double>& PlannerEgoDriver::planning_ms() const { return state_->planning_ms; }
+std::shared_ptr<const PlanningStats> PlannerEgoDriver::stats() const { return state_->stats; }
 
 Control PlannerEgoDriver::Act(const World& world, std::size_t self, double t) {
   State& st = *state_;
@@ -144,10 +131,16 @@ Control PlannerEgoDriver::Act(const World& world, std::size_t self, double t) {
     std::erase_if(st.history, [&](const auto& kv) { return !seen.contains(kv.first); });
     if (st.decision) in.previous = PreviousDecision{st.decision->policy, st.decision->target_lane};
 
-    Decision d = st.planner->RunOnce(in, Deadline::In(st.deadline_s));
-    st.planning_ms.push_back(1e3 * d.planning_seconds);
-    st.fallbacks += d.fallback ? 1 : 0;
-    st.deadline_hits += d.deadline_hit ? 1 : 0;
+    Decision d;
+    try {
+      d = st.planner->RunOnce(in, Deadline::In(st.deadline_s));
+    } catch (const PlanningInputError& e) {
+      ++st.stats->input_errors;
+      d = st.planner->Fallback(in, std::string("input refused: ") + e.what());
+    }
+    st.stats->planning_ms.push_back(1e3 * d.planning_seconds);
+    st.stats->fallbacks += d.fallback ? 1 : 0;
+    st.stats->deadline_hits += d.deadline_hit ? 1 : 0;
     const bool same = st.decision && st.decision->policy == d.policy &&
                       st.decision->fallback == d.fallback && st.executing;
     if (!same) {
@@ -160,117 +153,160 @@ Control PlannerEgoDriver::Act(const World& world, std::size_t self, double t) {
 
 // ---------------------------------------------------------------------------------------------
 
-EpisodeMetrics RunEpisode(const ClosedLoopOptions& o, int k, const FrameCallback& on_frame) {
+ScenarioSpec ClosedLoopScenario(const ClosedLoopOptions& o) {
+  ScenarioSpec spec = MakeScenario(o.scenario);
+  spec.road.length += o.road_extension;
+  return spec;
+}
+
+EpisodeStart StartEpisode(const ClosedLoopOptions& o, int k) {
   Validate(o);
-  const ScenarioSpec spec = ExtendedScenario(o);
-  EpisodeMetrics m;
-  m.scenario = o.scenario;
-  m.ego = o.label.empty() ? (o.ego == "rule" ? "rule" : "mpdm-" + o.predictor) : o.label;
-  m.episode = k;
-  m.traffic_seed = o.seed * 1000 + static_cast<std::uint64_t>(k);
-  TrafficSimulation traffic(spec, m.traffic_seed, DefaultPopulation());
+  const ScenarioSpec spec = ClosedLoopScenario(o);
+  EpisodeStart start;
+  start.traffic_seed = o.seed * 1000 + static_cast<std::uint64_t>(k);
+  start.traffic =
+      std::make_unique<TrafficSimulation>(spec, start.traffic_seed, DefaultPopulation());
+  TrafficSimulation& traffic = *start.traffic;
   TrafficCounters counters;
   const long warmup_steps = std::lround(o.warmup_seconds / kDt);
   for (long s = 0; s < warmup_steps; ++s) traffic.Step(counters);
 
-  // The ego: the main-lane vehicle nearest ego_start_s (a car, not a truck or motorcycle).
-  const World& world0 = traffic.world();
-  int best = -1;
-  for (std::size_t i = 0; i < world0.size(); ++i) {
-    const World::Vehicle& v = world0.vehicle(i);
+  // A car (not a truck or motorcycle) on a main lane, nearest ego_start_s.
+  const World& world = traffic.world();
+  double best = std::numeric_limits<double>::infinity();
+  for (const World::Vehicle& v : world.vehicles()) {
     if (!traffic.road().IsMain(v.pose.lane_id)) continue;
     if (traffic.vehicle_class(v.id) != VehicleClass::kAuto) continue;
-    if (best < 0 ||
-        std::abs(v.pose.s - o.ego_start_s) <
-            std::abs(world0.vehicle(static_cast<std::size_t>(best)).pose.s - o.ego_start_s)) {
-      best = static_cast<int>(i);
+    if (std::abs(v.pose.s - o.ego_start_s) < best) {
+      best = std::abs(v.pose.s - o.ego_start_s);
+      start.ego_id = v.id;
     }
   }
-  if (best < 0) throw InputError(o.scenario + ": no vehicle on the main lanes after the warm-up");
-  m.ego_id = world0.vehicle(static_cast<std::size_t>(best)).id;
-  const double desired = o.desired_speed > 0 ? o.desired_speed : spec.free_flow_speed;
+  if (!std::isfinite(best)) {
+    throw InputError(o.scenario + ": no car on the main lanes after the warm-up");
+  }
+  start.desired_speed = o.desired_speed > 0 ? o.desired_speed : spec.free_flow_speed;
+  return start;
+}
 
-  PlannerEgoDriver* planner_ego = nullptr;
+EgoMetricsRecorder::EgoMetricsRecorder(std::int64_t ego_id, double hard_brake, const World& start)
+    : ego_id_(ego_id), hard_brake_(hard_brake) {
+  const int i = start.IndexOf(ego_id);
+  CheckArgument(i >= 0, "EgoMetricsRecorder", "the ego is not in the world");
+  s0_ = start.vehicle(static_cast<std::size_t>(i)).pose.s;
+  m_.min_ttc = std::numeric_limits<double>::infinity();
+}
+
+bool EgoMetricsRecorder::Observe(
+    const World& w, const std::vector<std::pair<std::int64_t, std::int64_t>>& new_collisions) {
+  const int idx = w.IndexOf(ego_id_);
+  if (idx < 0) return false;  // left the road at the downstream end
+  const std::size_t ego = static_cast<std::size_t>(idx);
+  const World::Vehicle& e = w.vehicle(ego);
+  m_.distance_m = e.pose.s - s0_;
+  const double jerk = steps_ == 0 ? 0.0 : (e.state.accel - prev_accel_) / kDt;
+  ++steps_;
+  prev_accel_ = e.state.accel;
+  jerk2_ += jerk * jerk;
+  const bool braking = e.state.accel < -hard_brake_;
+  if (braking && !braking_) ++m_.ego_hard_brakes;
+  braking_ = braking;
+  m_.min_ttc = std::min(m_.min_ttc, TimeToCollision(w, ego));
+  std::vector<std::int64_t> now_braking;
+  for (const int l : {e.pose.lane_id, e.pose.other_lane_id}) {
+    if (l == 0) continue;
+    const Neighbor f = w.Follower(ego, l);
+    if (!f.exists()) continue;
+    const World::Vehicle& fv = w.vehicle(static_cast<std::size_t>(f.index));
+    if (fv.state.accel >= -hard_brake_) continue;
+    now_braking.push_back(fv.id);
+    if (std::find(followers_braking_.begin(), followers_braking_.end(), fv.id) ==
+        followers_braking_.end()) {
+      ++m_.others_hard_brakes;
+    }
+  }
+  followers_braking_ = std::move(now_braking);
+  if (e.pose.lane_id != 0) {
+    if (lane_ != 0 && e.pose.lane_id != lane_) ++m_.lane_changes;
+    lane_ = e.pose.lane_id;
+  }
+  for (const auto& [a, b] : new_collisions) {
+    if (a != ego_id_ && b != ego_id_) continue;
+    ++m_.collisions;
+    const int other = w.IndexOf(a == ego_id_ ? b : a);
+    if (other >= 0 && EgoAtFault(w, ego, static_cast<std::size_t>(other))) {
+      ++m_.at_fault_collisions;
+    }
+  }
+  return true;
+}
+
+void EgoMetricsRecorder::Finish(EpisodeMetrics& m) const {
+  m.duration_s = static_cast<double>(steps_) * kDt;
+  m.distance_m = m_.distance_m;
+  m.mean_speed = m.duration_s > 0 ? m.distance_m / m.duration_s : 0.0;
+  m.collisions = m_.collisions;
+  m.at_fault_collisions = m_.at_fault_collisions;
+  m.min_ttc = m_.min_ttc;
+  m.ego_hard_brakes = m_.ego_hard_brakes;
+  m.others_hard_brakes = m_.others_hard_brakes;
+  m.lane_changes = m_.lane_changes;
+  m.rms_jerk = steps_ > 0 ? std::sqrt(jerk2_ / static_cast<double>(steps_)) : 0.0;
+}
+
+void AddPlanningStats(const PlanningStats& stats, EpisodeMetrics& m) {
+  m.planning_ms = stats.planning_ms;
+  m.cycles = static_cast<int>(stats.planning_ms.size());
+  m.fallbacks = stats.fallbacks;
+  m.deadline_hits = stats.deadline_hits;
+  m.planning_ms_mean = 0;
+  m.planning_ms_max = 0;
+  for (const double v : m.planning_ms) {
+    m.planning_ms_mean += v;
+    m.planning_ms_max = std::max(m.planning_ms_max, v);
+  }
+  if (!m.planning_ms.empty()) m.planning_ms_mean /= static_cast<double>(m.planning_ms.size());
+}
+
+EpisodeMetrics RunEpisode(const ClosedLoopOptions& o, int k, const FrameCallback& on_frame) {
+  EpisodeStart start = StartEpisode(o, k);
+  TrafficSimulation& traffic = *start.traffic;
+  EpisodeMetrics m;
+  m.scenario = o.scenario;
+  m.ego = o.label.empty() ? (o.ego == "rule" ? "rule" : "mpdm-" + o.predictor) : o.label;
+  m.episode = k;
+  m.traffic_seed = start.traffic_seed;
+  m.ego_id = start.ego_id;
+
+  PlannerEgoDriver* planner_ego = nullptr;  // valid while the ego is on the road
+  std::shared_ptr<const PlanningStats> stats;
   if (o.ego == "rule") {
-    traffic.SetDriver(m.ego_id,
-                      std::make_unique<HumanDriver>(RuleEgoParams(desired), HumanRoute{}));
+    traffic.SetDriver(
+        m.ego_id, std::make_unique<HumanDriver>(RuleEgoParams(start.desired_speed), HumanRoute{}));
   } else {
     auto planner = std::make_unique<MpdmPlanner>(o.planner, LoadBehaviorPredictor(o.predictor));
     auto driver =
-        std::make_unique<PlannerEgoDriver>(std::move(planner), &traffic.road(), desired,
+        std::make_unique<PlannerEgoDriver>(std::move(planner), &traffic.road(), start.desired_speed,
                                            RoutePreference{}, o.planning_deadline, o.sensing_range);
     planner_ego = driver.get();
+    stats = driver->stats();
     traffic.SetDriver(m.ego_id, std::move(driver));
   }
 
+  EgoMetricsRecorder recorder(m.ego_id, o.hard_brake, traffic.world());
+  TrafficCounters counters;
   const long steps = std::lround(o.episode_seconds / kDt);
-  double s0 =
-      traffic.world().vehicle(static_cast<std::size_t>(traffic.world().IndexOf(m.ego_id))).pose.s;
-  double prev_accel = 0, jerk2 = 0;
-  bool ego_braking = false;
-  std::set<std::int64_t> followers_braking;
-  int lane = 0;
-  m.min_ttc = std::numeric_limits<double>::infinity();
-  long driven = 0;
   for (long step = 0; step < steps; ++step) {
     traffic.Step(counters);
-    const World& w = traffic.world();
-    const int idx = w.IndexOf(m.ego_id);
-    if (idx < 0) break;  // left the road at the downstream end
-    const std::size_t ego = static_cast<std::size_t>(idx);
-    const World::Vehicle& e = w.vehicle(ego);
-    ++driven;
-    m.distance_m = e.pose.s - s0;
-    const double jerk = step == 0 ? 0.0 : (e.state.accel - prev_accel) / kDt;
-    prev_accel = e.state.accel;
-    jerk2 += jerk * jerk;
-    const bool braking = e.state.accel < -o.hard_brake;
-    if (braking && !ego_braking) ++m.ego_hard_brakes;
-    ego_braking = braking;
-    m.min_ttc = std::min(m.min_ttc, TimeToCollision(w, ego));
-    std::set<std::int64_t> now_braking;
-    for (const int l : {e.pose.lane_id, e.pose.other_lane_id}) {
-      if (l == 0) continue;
-      const Neighbor f = w.Follower(ego, l);
-      if (!f.exists()) continue;
-      const World::Vehicle& fv = w.vehicle(static_cast<std::size_t>(f.index));
-      if (fv.state.accel < -o.hard_brake) {
-        now_braking.insert(fv.id);
-        if (!followers_braking.contains(fv.id)) ++m.others_hard_brakes;
-      }
-    }
-    followers_braking = std::move(now_braking);
-    if (e.pose.lane_id != 0) {
-      if (lane != 0 && e.pose.lane_id != lane) ++m.lane_changes;
-      lane = e.pose.lane_id;
-    }
-    for (const auto& [a, b] : traffic.new_collisions()) {
-      if (a != m.ego_id && b != m.ego_id) continue;
-      ++m.collisions;
-      const int other = w.IndexOf(a == m.ego_id ? b : a);
-      if (other >= 0 && EgoAtFault(w, ego, static_cast<std::size_t>(other))) {
-        ++m.at_fault_collisions;
-      }
-    }
+    if (!recorder.Observe(traffic.world(), traffic.new_collisions())) break;
     if (on_frame) {
-      on_frame({static_cast<double>(step + 1) * kDt, &w, ego,
+      on_frame({static_cast<double>(step + 1) * kDt, &traffic.world(),
+                static_cast<std::size_t>(traffic.world().IndexOf(m.ego_id)),
                 planner_ego != nullptr ? planner_ego->last_decision() : nullptr});
     }
   }
-  m.duration_s = static_cast<double>(driven) * kDt;
-  m.mean_speed = m.duration_s > 0 ? m.distance_m / m.duration_s : 0.0;
-  m.rms_jerk = driven > 0 ? std::sqrt(jerk2 / static_cast<double>(driven)) : 0.0;
-  if (planner_ego != nullptr) {
-    m.planning_ms = planner_ego->planning_ms();
-    m.cycles = planner_ego->cycles();
-    m.fallbacks = planner_ego->fallbacks();
-    m.deadline_hits = planner_ego->deadline_hits();
-    for (const double v : m.planning_ms) {
-      m.planning_ms_mean += v;
-      m.planning_ms_max = std::max(m.planning_ms_max, v);
-    }
-    if (!m.planning_ms.empty()) m.planning_ms_mean /= static_cast<double>(m.planning_ms.size());
-  }
+  recorder.Finish(m);
+  if (stats) AddPlanningStats(*stats, m);
   return m;
 }
 

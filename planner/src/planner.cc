@@ -350,10 +350,15 @@ Decision MpdmPlanner::RunOnce(const PlanningInput& input, Deadline deadline) {
   setup.scenarios = SampleScenarios(likelihoods, sampled, sampler);
   decision.scenarios_sampled = static_cast<int>(setup.scenarios.size());
 
-  // 3. Candidates: every policy whose target lane exists.
+  // 3. Candidates: every policy whose target lane exists. An off-ramp is a target only when the
+  // route asks for it: a change into it is a change of route, not of lane.
   for (const EgoPolicy& p : AllEgoPolicies()) {
     const std::optional<int> target = TargetLane(road, ego_lane, ego_s, p.lateral);
     if (!target) continue;
+    if (*target != ego_lane && road.lane(*target).kind == LaneKind::kOffRamp &&
+        *target != input.route.target_lane) {
+      continue;
+    }
     setup.candidates.push_back(
         {p, *target, MakeEgoDriver(config_, p, input.desired_speed, ego_now.speed)});
   }

@@ -123,6 +123,34 @@ TEST_F(PlannerTest, ExitAheadMovesRightInTime) {
   EXPECT_EQ(Plan(in).policy.lateral, LateralIntent::kKeep);
 }
 
+TEST(PlannerRouteTest, WithoutARouteTheEgoStaysOnTheMainline) {
+  SyntheticRoadSpec spec;
+  spec.main_lanes = 3;
+  spec.length = 3000;
+  spec.extra_lanes = {{LaneKind::kAuxiliary, 0.0, 900.0}, {LaneKind::kOffRamp, 900.0, 1200.0}};
+  const Road road = Road::FromSpec(spec);
+  MpdmPlanner planner({}, std::make_unique<ScriptedPredictor>());
+  planner.Init(&road);
+  // In the auxiliary lane (id 4) that turns into the off-ramp: back to the mainline.
+  PlanningInput in;
+  in.ego = OnLane(road, 0, 4, 600, 27.0);
+  const Decision back = planner.RunOnce(in);
+  EXPECT_EQ(back.policy.lateral, LateralIntent::kLeft) << ToString(back.policy);
+  EXPECT_EQ(back.target_lane, 3);
+  // Next to the off-ramp (id 5) in the right main lane: no candidate moves into it ...
+  in.ego = OnLane(road, 0, 3, 950, 27.0);
+  for (const PolicyEvaluation& e : planner.RunOnce(in).evaluations) {
+    EXPECT_NE(e.target_lane, 5) << ToString(e.policy);
+  }
+  // ... unless the route asks for the exit.
+  in.route.target_lane = 5;
+  bool exit_considered = false;
+  for (const PolicyEvaluation& e : planner.RunOnce(in).evaluations) {
+    exit_considered = exit_considered || e.target_lane == 5;
+  }
+  EXPECT_TRUE(exit_considered);
+}
+
 TEST_F(PlannerTest, BlockedAheadInEveryLaneFallsBackToBrakingFlagged) {
   PlanningInput in = EgoAt(2, 500, 30.0);
   for (int lane = 1; lane <= 3; ++lane) in.vehicles.push_back(OnLane(road_, lane, lane, 512, 0.0));

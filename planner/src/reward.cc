@@ -123,7 +123,11 @@ RewardTerms RolloutScorer::Finish(const World& world) const {
              w_.others_braking * others_ / n;
   r.comfort = -(w_.accel * accel2_ + w_.jerk * jerk2_ + w_.lateral_accel * lat2_) / n;
   double navigation = -w_.lane_change * lane_changes_;
-  if (route_.target_lane != 0) {
+  if (route_.target_lane == 0) {
+    // No route: the mainline. Ending in an auxiliary lane or on a ramp costs two lanes' worth,
+    // so the ego moves back before the lane turns into an exit.
+    if (lane_ != 0 && !world.road().IsMain(lane_)) navigation -= 2.0 * w_.route_lane;
+  } else {
     const int away = LaneDistance(world.road(), lane_, route_.target_lane, e.pose.s);
     navigation -= w_.route_lane * away;
     if (std::isfinite(route_.exit_s)) {

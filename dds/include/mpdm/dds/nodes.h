@@ -42,8 +42,8 @@ struct NodeOptions {
 // Throws InputError (unknown scenario) or FileError (unreadable file).
 Road LoadRoad(const std::string& spec);
 
-// SimNode's road for a scenario: its main lanes (no ramps) on a straight 3 km section, long enough
-// for a minute or two of driving.
+// SimNode's road for a scenario: the closed-loop evaluation's (the scenario's section with its
+// ramps, extended downstream by plain main lanes; evaluation/closed_loop.h).
 Road SimRoad(const std::string& scenario);
 
 struct PlannerNodeOptions {
@@ -127,7 +127,6 @@ struct SimNodeOptions {
   // A decision older than this (wall time) no longer drives the ego, which then keeps its lane
   // (lane keeping at the scenario's free-flow speed).
   double decision_timeout_s = 0.5;
-  std::int64_t ego_id = 1000000;
 };
 
 struct SimMetrics {

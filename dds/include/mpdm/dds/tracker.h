@@ -31,6 +31,9 @@ struct TrackerOptions {
   int max_history = 20;         // states kept per vehicle (2 s at 10 Hz)
   double forget_after_s = 1.0;  // s without a sample before a vehicle is dropped
   double stale_after_s = 0.3;   // s without a sample before a stream is stale
+  // m from the ego: farther vehicles are tracked but not handed to the planner (a source may
+  // publish a whole road; the planner's rollouts and prediction need only the neighbourhood).
+  double sensing_range = 150.0;
 };
 
 class SceneTracker {

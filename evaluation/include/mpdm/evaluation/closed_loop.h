@@ -15,6 +15,7 @@
 #include "mpdm/forward_sim/simulator.h"
 #include "mpdm/planner/planner.h"
 #include "mpdm/traffic/scenario.h"
+#include "mpdm/traffic/traffic_simulation.h"
 
 namespace mpdm {
 
@@ -76,6 +77,43 @@ using FrameCallback = std::function<void(const ClosedLoopFrame&)>;
 // keeping the lane is not the ego's fault.
 bool EgoAtFault(const World& world, std::size_t ego, std::size_t other);
 
+// The scenario as the closed loop drives it: its section with road_extension metres of plain
+// main lanes added downstream (ramps, bottleneck and lanes of the section stay in place).
+ScenarioSpec ClosedLoopScenario(const ClosedLoopOptions& options);
+
+// Episode k's traffic after the warm-up, with its ego chosen (the main-lane car nearest
+// ego_start_s), still driven by its human driver: the caller hands it over with SetDriver.
+struct EpisodeStart {
+  std::unique_ptr<TrafficSimulation> traffic;
+  std::int64_t ego_id = 0;
+  std::uint64_t traffic_seed = 0;
+  double desired_speed = 0;  // options.desired_speed, or the scenario's free-flow speed
+};
+EpisodeStart StartEpisode(const ClosedLoopOptions& options, int k);
+
+// The ego's metrics, observed after every 0.1 s step of the traffic (shared by RunEpisode and
+// the DDS simulator node, so both report the same quantities the same way).
+class EgoMetricsRecorder {
+ public:
+  EgoMetricsRecorder(std::int64_t ego_id, double hard_brake, const World& start);
+  // False (and nothing recorded) once the ego has left the road.
+  bool Observe(const World& world,
+               const std::vector<std::pair<std::int64_t, std::int64_t>>& new_collisions);
+  // Fills the driving fields of `m` (duration, distance, speed, collisions, TTC, brakes, lane
+  // changes, jerk).
+  void Finish(EpisodeMetrics& m) const;
+
+ private:
+  std::int64_t ego_id_;
+  double hard_brake_, s0_;
+  EpisodeMetrics m_;
+  double prev_accel_ = 0, jerk2_ = 0;
+  bool braking_ = false;
+  std::vector<std::int64_t> followers_braking_;
+  int lane_ = 0;
+  long steps_ = 0;
+};
+
 // Runs episode `k`. Throws SimulationError / PlanningInputError on a broken simulation (named).
 EpisodeMetrics RunEpisode(const ClosedLoopOptions& options, int k,
                           const FrameCallback& on_frame = {});
@@ -103,9 +141,23 @@ nlohmann::json ToJson(const EpisodeMetrics& m);
 EpisodeMetrics EpisodeMetricsFromJson(const nlohmann::json& j);  // InputError naming the field
 nlohmann::json ToJson(const ClosedLoopSummary& s);
 
+// What a planner-driven ego did, kept apart from the driver so that it outlives it (the traffic
+// destroys a driver whose vehicle leaves the road).
+struct PlanningStats {
+  std::vector<double> planning_ms;  // per cycle
+  int fallbacks = 0, deadline_hits = 0;
+  int input_errors = 0;  // cycles whose input the planner refused (flagged fallback instead)
+};
+
+// The planner's cycle statistics into `m` (cycles, fallbacks, deadline hits, planning times with
+// their mean and maximum).
+void AddPlanningStats(const PlanningStats& stats, EpisodeMetrics& m);
+
 // The planner-driven ego as a Driver: re-plans every 0.1 s with histories it records itself and
 // executes the decision (MakeDecisionDriver), keeping the executing driver while the decision
-// stays the same. Not clonable (it owns the planner): Clone throws std::logic_error.
+// stays the same. When the planner refuses the input (the ego off the road at a lane's end), the
+// flagged fallback is executed and counted. Not clonable (it owns the planner): Clone throws
+// std::logic_error.
 class PlannerEgoDriver : public Driver {
  public:
   PlannerEgoDriver(std::unique_ptr<MpdmPlanner> planner, const Road* road, double desired_speed,
@@ -116,10 +168,7 @@ class PlannerEgoDriver : public Driver {
   std::string name() const override { return "mpdm"; }
 
   const Decision* last_decision() const;
-  int cycles() const;
-  int fallbacks() const;
-  int deadline_hits() const;
-  const std::vector<double>& planning_ms() const;
+  std::shared_ptr<const PlanningStats> stats() const;
 
  private:
   struct State;

@@ -13,6 +13,7 @@
 //                                             (f: the ego's followers, in each lane it occupies)
 //   comfort      - accel * mean a^2 - jerk * mean jerk^2 - lateral_accel * mean (v^2 kappa)^2
 //   navigation   - route_lane * lanes between the final lane and the route's target lane
+//                  (no target lane: the mainline; 2 * route_lane when ending off it)
 //                - exit_urgency * lanes away * (1 - distance to exit / exit_horizon), near an exit
 //                - lane_change * lane changes made (centre crossings of a dividing line)
 //   consistency  - switch_target when the policy heads for another lane than the previous
