@@ -4,7 +4,7 @@ BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: setup configure build test demo bench asan-test fuzz format clean
+.PHONY: setup configure build test demo install-example bench asan-test fuzz format clean
 
 setup:
 	@./scripts/setup.sh
@@ -22,6 +22,15 @@ test: build
 
 demo: build
 	./scripts/demo.sh $(BUILD)
+
+# The installed package as a user sees it: installs into INSTALL_PREFIX, then configures, builds
+# and runs demos/example against it with CMAKE_PREFIX_PATH (docs/library.md).
+INSTALL_PREFIX ?= $(BUILD)/install
+install-example: build
+	cmake --install $(BUILD) --prefix $(INSTALL_PREFIX)
+	cmake -S demos/example -B $(BUILD)/example -G Ninja -DCMAKE_PREFIX_PATH=$(abspath $(INSTALL_PREFIX))
+	cmake --build $(BUILD)/example
+	$(BUILD)/example/mpdm_example
 
 bench: build
 	./scripts/bench.sh $(BUILD)

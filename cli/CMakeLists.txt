@@ -5,7 +5,38 @@ target_include_directories(mpdm_cli_framework PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 target_link_libraries(mpdm_cli_framework PUBLIC nlohmann_json::nlohmann_json PRIVATE mpdm_warnings)
 
 add_executable(mpdm main.cc recording_command.cc generate_command.cc calibrate_command.cc
-  dataset_command.cc train_command.cc)
-target_link_libraries(mpdm PRIVATE mpdm_cli_framework mpdm::common mpdm::traffic mpdm::prediction mpdm_warnings)
+  dataset_command.cc train_command.cc behavior_plots.cc)
+target_link_libraries(mpdm PRIVATE mpdm_cli_framework mpdm::common mpdm::viz mpdm::traffic
+  mpdm::prediction mpdm_warnings)
+
+# Subcommand groups of optional modules: each module that exists adds its command file and a
+# MPDM_HAVE_<MODULE> definition that main.cc registers it by.
+foreach(group IN ITEMS "viz:plot_command.cc" "planner:plan_command.cc"
+                       "evaluation:closed_loop_command.cc" "dds:node_command.cc"
+                       "evaluation:demo_command.cc")
+  string(REPLACE ":" ";" parts "${group}")
+  list(GET parts 0 module)
+  list(GET parts 1 file)
+  if(TARGET mpdm_${module} AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${file})
+    string(TOUPPER ${module} upper)
+    string(REPLACE ".cc" "" stem ${file})
+    string(TOUPPER ${stem} stem_upper)
+    target_sources(mpdm PRIVATE ${file})
+    target_link_libraries(mpdm PRIVATE mpdm::${module})
+    target_compile_definitions(mpdm PRIVATE MPDM_HAVE_${stem_upper})
+  endif()
+endforeach()
+if(TARGET mpdm_evaluation AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/demo_command.cc)
+  # The drawing of the demos (frames, timeline, summary), a library so that it is unit-tested.
+  add_library(mpdm_demo_render STATIC demo_render.cc)
+  target_link_libraries(mpdm_demo_render PUBLIC mpdm::evaluation mpdm::viz PRIVATE mpdm_warnings)
+  target_link_libraries(mpdm PRIVATE mpdm_demo_render)
+  mpdm_add_test(demo_render_test SOURCES demo_render_test.cc DEPS mpdm_demo_render)
+endif()
+if(TARGET mpdm_planner)
+  # The planner options shared by plan, closed-loop and the demos.
+  target_sources(mpdm PRIVATE plan_options.cc)
+  target_compile_definitions(mpdm PRIVATE MPDM_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+endif()
 
 mpdm_add_test(cli_framework_test SOURCES command_test.cc DEPS mpdm_cli_framework)

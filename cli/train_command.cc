@@ -1,11 +1,17 @@
 // `mpdm train` and `mpdm eval`: behaviour models on recordings, per the evaluation protocol.
+#include <array>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
+#include <string_view>
 
 #include <nlohmann/json.hpp>
 
+#include "behavior_plots.h"
 #include "command.h"
+#include "mpdm/common/error.h"
 #include "mpdm/prediction/safetensors.h"
 #include "mpdm/prediction/training.h"
 #include "progress.h"
@@ -113,22 +119,157 @@ nlohmann::json MetricsJson(const BehaviorMetrics& m, double seconds_per_sample) 
           {"seconds_per_sample", seconds_per_sample}};
 }
 
-int RunEval(const ParsedArgs& args) {
-  const std::string split = args.Get("--split");
-  if (split != "test" && split != "all") {
-    throw UsageError("option --split: '" + split + "' is not test or all");
+// The paper's Tables III and IV (Ding, Chen & Shen 2019, NGSIM, 13,338 predictions), per kind.
+struct PaperRow {
+  std::string_view kind;
+  double precision, recall, f1, prediction_time;
+  long critical_fn, critical_fp;
+};
+constexpr std::array<PaperRow, 5> kPaperRows = {{
+    {"vlstm", 0.802, 0.920, 0.857, 1.999, 435, 564},
+    {"slstm", 0.890, 0.900, 0.895, 2.355, 597, 349},
+    {"clstm", 0.885, 0.932, 0.908, 2.294, 400, 387},
+    {"simp", 0.873, 0.931, 0.901, 2.102, 477, 562},
+    {"vbin", 0.922, 0.967, 0.944, 2.622, 206, 322},
+}};
+
+std::string Upper(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  return s;
+}
+
+std::string Format(const char* format, auto... values) {
+  char buffer[256];
+  std::snprintf(buffer, sizeof buffer, format, values...);
+  return buffer;
+}
+
+// The dataset of the --data recordings for the --split of `mpdm eval`.
+BehaviorDataset LoadEvalDataset(const ParsedArgs& args, std::string* split) {
+  *split = args.Get("--split");
+  if (*split != "test" && *split != "all") {
+    throw UsageError("option --split: '" + *split + "' is not test or all");
   }
-  const BehaviorModel model = LoadBehaviorModel(args.Get("--model"));
   DatasetOptions options;
-  options.whole_recording_split = split == "all";
+  options.whole_recording_split = *split == "all";
   const std::vector<std::string> data = args.GetAll("--data");
   if (data.empty()) throw UsageError("missing --data RECORDING");
-  const BehaviorDataset ds = LoadDataset(data, options, args.Get("--cache"), stderr);
+  return LoadDataset(data, options, args.Get("--cache"), stderr);
+}
+
+// `mpdm eval --compare`: every model on the same samples, the paper's Tables III and IV.
+int RunCompare(const ParsedArgs& args) {
+  const std::vector<std::string>& files = args.positional();
+  if (files.empty()) throw UsageError("--compare needs at least one MODEL file");
+  if (args.Has("--model")) throw UsageError("give either --model FILE or --compare MODEL...");
+  if (args.Has("--predictions-out")) throw UsageError("--predictions-out is for one --model");
+  std::vector<BehaviorModel> models;
+  for (const std::string& f : files) models.push_back(LoadBehaviorModel(f));
+  std::string split;
+  const BehaviorDataset ds = LoadEvalDataset(args, &split);
+  const std::vector<std::size_t> samples = ds.SamplesOf(Split::kTest);
+  const std::vector<std::string> data = args.GetAll("--data");
+
+  std::vector<BehaviorMetrics> metrics;
+  std::vector<double> seconds(models.size());
+  nlohmann::json rows = nlohmann::json::array();
+  for (std::size_t i = 0; i < models.size(); ++i) {
+    std::fprintf(stderr, "scoring %s\n", files[i].c_str());
+    metrics.push_back(ComputeMetrics(PredictSamples(models[i], ds, samples, &seconds[i])));
+    nlohmann::json j = MetricsJson(metrics.back(), seconds[i]);
+    j["model"] = files[i];
+    j["kind"] = models[i].net->kind();
+    j["temperature"] = models[i].temperature;
+    j["parameters"] = models[i].net->parameters().NumScalars();
+    rows.push_back(j);
+  }
+  const BehaviorMetrics& m0 = metrics.front();
+  std::string md;
+  md += Format("%ld predictions (%s samples of %zu recordings), %ld LC and %ld LK events.\n\n",
+               m0.samples, split.c_str(), data.size(), m0.lc_events, m0.lk_events);
+  md +=
+      "Table III (precision, recall and F1 micro over LCL/LCR; average prediction time) and "
+      "Table IV (critical FN at TTLC < 1.5 s, critical FP at TTLC > 5.5 s), plus NLL, "
+      "calibration and the network's time per prediction:\n\n";
+  md +=
+      "| method | precision | recall | F1 | avg. prediction time (s) | critical FN | critical FP "
+      "| NLL | ECE | us/prediction |\n";
+  md += "|---|---|---|---|---|---|---|---|---|---|\n";
+  for (std::size_t i = 0; i < models.size(); ++i) {
+    const BehaviorMetrics& m = metrics[i];
+    md += Format("| %s (`%s`) | %.3f | %.3f | %.3f | %.3f | %ld | %ld | %.4f | %.4f | %.1f |\n",
+                 Upper(models[i].net->kind()).c_str(), files[i].c_str(), m.micro.precision,
+                 m.micro.recall, m.micro.f1, m.average_prediction_time, m.critical_fn,
+                 m.critical_fp, m.nll, m.ece, 1e6 * seconds[i]);
+  }
+  for (const PaperRow& p : kPaperRows) {
+    md += Format("| %s (paper, NGSIM) | %.3f | %.3f | %.3f | %.3f | %ld | %ld | | | |\n",
+                 Upper(std::string(p.kind)).c_str(), p.precision, p.recall, p.f1, p.prediction_time,
+                 p.critical_fn, p.critical_fp);
+  }
+  md += "\nNLL by TTLC (LC-event samples, 0.5 s bins, upper edges in s):\n\n| method |";
+  for (int b = 0; b < kTtlcBins; ++b) md += Format(" %.1f |", 0.5 * (b + 1));
+  md += "\n|---|";
+  for (int b = 0; b < kTtlcBins; ++b) md += "---|";
+  md += "\n";
+  for (std::size_t i = 0; i < models.size(); ++i) {
+    md += "| " + Upper(models[i].net->kind()) + " |";
+    for (double v : metrics[i].nll_by_ttlc) md += std::isnan(v) ? " |" : Format(" %.3f |", v);
+    md += "\n";
+  }
+  if (args.Has("--out-md")) {
+    const std::string path = args.Get("--out-md");
+    std::ofstream out(path);
+    out << md;
+    if (!out) throw FileError(path, 0, "cannot write");
+  }
+  if (args.Has("--plots-out")) {
+    std::vector<std::pair<std::string, BehaviorMetrics>> labelled;
+    for (std::size_t i = 0; i < models.size(); ++i)
+      labelled.emplace_back(Upper(models[i].net->kind()), metrics[i]);
+    for (const std::string& path : WriteComparisonPlots(labelled, args.Get("--plots-out")))
+      std::fprintf(stderr, "wrote %s\n", path.c_str());
+  }
+  if (args.Has("--json")) {
+    nlohmann::json paper = nlohmann::json::array();
+    for (const PaperRow& p : kPaperRows) {
+      paper.push_back({{"kind", p.kind},
+                       {"precision", p.precision},
+                       {"recall", p.recall},
+                       {"f1", p.f1},
+                       {"average_prediction_time_s", p.prediction_time},
+                       {"critical_fn", p.critical_fn},
+                       {"critical_fp", p.critical_fp}});
+    }
+    const nlohmann::json j = {{"data", data}, {"split", split}, {"models", rows}, {"paper", paper}};
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  std::cout << md;
+  return 0;
+}
+
+int RunEval(const ParsedArgs& args) {
+  if (args.Has("--compare")) return RunCompare(args);
+  if (!args.positional().empty()) {
+    throw UsageError("unexpected argument '" + args.positional().front() +
+                     "': MODEL files are for --compare");
+  }
+  if (args.Has("--out-md")) throw UsageError("--out-md is for --compare");
+  const BehaviorModel model = LoadBehaviorModel(args.Get("--model"));
+  std::string split;
+  const BehaviorDataset ds = LoadEvalDataset(args, &split);
+  const std::vector<std::string> data = args.GetAll("--data");
   double seconds = 0;
   const std::vector<PredictionRow> rows =
       PredictSamples(model, ds, ds.SamplesOf(Split::kTest), &seconds);
   if (args.Has("--predictions-out")) WritePredictionsCsv(rows, args.Get("--predictions-out"));
   const BehaviorMetrics m = ComputeMetrics(rows);
+  if (args.Has("--plots-out")) {
+    const std::string label = Upper(model.net->kind());
+    for (const std::string& path : WriteBehaviorPlots(rows, label, args.Get("--plots-out")))
+      std::fprintf(stderr, "wrote %s\n", path.c_str());
+  }
   nlohmann::json j = MetricsJson(m, seconds);
   j["model"] = args.Get("--model");
   j["kind"] = model.net->kind();
@@ -169,7 +310,7 @@ int RunEval(const ParsedArgs& args) {
 void RegisterTrainCommands(Registry& registry) {
   registry.Add(
       {.path = {"train"},
-       .summary = "train a behaviour model (vbin, vlstm) on recordings",
+       .summary = "train a behaviour model (vbin, vlstm, slstm, clstm, simp) on recordings",
        .description =
            "Builds the behaviour dataset of the --data recordings (cached), trains on its\n"
            "training split with Adam and early stopping on the validation NLL, fits a\n"
@@ -178,7 +319,7 @@ void RegisterTrainCommands(Registry& registry) {
            "curves go to OUT.curves.csv. With --checkpoint, training resumes from it.",
        .options = {{.name = "--model",
                     .value_name = "KIND",
-                    .help = "vbin or vlstm",
+                    .help = "vbin, vlstm, slstm, clstm or simp",
                     .default_value = "vbin"},
                    {.name = "--data",
                     .value_name = "RECORDING",
@@ -226,31 +367,45 @@ void RegisterTrainCommands(Registry& registry) {
                     .help = "dataset cache",
                     .default_value = "out/cache"}},
        .run = RunTrain});
-  registry.Add({.path = {"eval"},
-                .summary = "score a behaviour model with the protocol's metrics",
-                .description =
-                    "Precision, recall and F1 (micro over LCL/LCR and per class), critical FN/FP,\n"
-                    "NLL overall and per TTLC bin, average prediction time and calibration (ECE)\n"
-                    "on the test split of the --data recordings, or on all their samples with\n"
-                    "--split all (for recordings held out whole).",
-                .options = {{.name = "--model", .value_name = "FILE", .help = "model file"},
-                            {.name = "--data",
-                             .value_name = "RECORDING",
-                             .help = "NGSIM file (repeatable)",
-                             .repeatable = true},
-                            {.name = "--split",
-                             .value_name = "test|all",
-                             .help = "which samples",
-                             .default_value = "test"},
-                            {.name = "--json", .help = "machine-readable output"},
-                            {.name = "--predictions-out",
-                             .value_name = "FILE.csv",
-                             .help = "per-sample predictions"},
-                            {.name = "--cache",
-                             .value_name = "DIR",
-                             .help = "dataset cache",
-                             .default_value = "out/cache"}},
-                .run = RunEval});
+  registry.Add(
+      {.path = {"eval"},
+       .summary = "score a behaviour model with the protocol's metrics",
+       .description =
+           "Precision, recall and F1 (micro over LCL/LCR and per class), critical FN/FP,\n"
+           "NLL overall and per TTLC bin, average prediction time and calibration (ECE)\n"
+           "on the test split of the --data recordings, or on all their samples with\n"
+           "--split all (for recordings held out whole). With --compare, every MODEL on\n"
+           "the same samples side by side: the paper's Tables III and IV and the NLL,\n"
+           "next to the paper's numbers.",
+       .positional_name = "MODEL...",
+       .min_positional = 0,
+       .max_positional = -1,
+       .options = {{.name = "--model", .value_name = "FILE", .help = "model file"},
+                   {.name = "--compare", .help = "compare the MODEL files given as arguments"},
+                   {.name = "--data",
+                    .value_name = "RECORDING",
+                    .help = "NGSIM file (repeatable)",
+                    .repeatable = true},
+                   {.name = "--split",
+                    .value_name = "test|all",
+                    .help = "which samples",
+                    .default_value = "test"},
+                   {.name = "--json", .help = "machine-readable output"},
+                   {.name = "--predictions-out",
+                    .value_name = "FILE.csv",
+                    .help = "per-sample predictions"},
+                   {.name = "--out-md",
+                    .value_name = "FILE.md",
+                    .help = "--compare: the tables as Markdown"},
+                   {.name = "--plots-out",
+                    .value_name = "DIR",
+                    .help = "PNG figures (NLL and prediction distribution vs TTLC, "
+                            "reliability; with --compare all models)"},
+                   {.name = "--cache",
+                    .value_name = "DIR",
+                    .help = "dataset cache",
+                    .default_value = "out/cache"}},
+       .run = RunEval});
 }
 
 }  // namespace mpdm::cli

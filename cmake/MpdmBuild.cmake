@@ -1,4 +1,5 @@
 # Shared build settings and helpers for every module.
+include(GNUInstallDirs)
 
 add_library(mpdm_warnings INTERFACE)
 target_compile_options(mpdm_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
@@ -40,7 +41,20 @@ function(mpdm_add_library name)
   add_library(mpdm::${name} ALIAS mpdm_${name})
   target_include_directories(mpdm_${name} PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
-  target_link_libraries(mpdm_${name} PUBLIC ${ARG_DEPS} PRIVATE mpdm_warnings ${ARG_PRIVATE_DEPS})
+  # The warning flags are ours: $<BUILD_INTERFACE> keeps them out of the installed link interface
+  # (a static library's private dependencies are exported as $<LINK_ONLY:...>).
+  target_link_libraries(mpdm_${name} PUBLIC ${ARG_DEPS}
+                        PRIVATE $<BUILD_INTERFACE:mpdm_warnings> ${ARG_PRIVATE_DEPS})
+  # Installed as the package vbin_mpdm (top-level CMakeLists.txt): the library as mpdm::<name>
+  # and its public headers.
+  set_target_properties(mpdm_${name} PROPERTIES EXPORT_NAME ${name})
+  install(TARGETS mpdm_${name} EXPORT vbin_mpdmTargets
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+          LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+          RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/include)
+    install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  endif()
 endfunction()
 
 # mpdm_add_test(NAME SOURCES... DEPS... [LABELS ...])

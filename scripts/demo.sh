@@ -1,27 +1,25 @@
 #!/usr/bin/env bash
-# The README's demo on the embedded default (no download): generates two minutes of calibrated
-# US-101-like traffic, then reads it back as any NGSIM file is read (lanes estimated from the
-# data, lane changes) and builds its behaviour dataset. When the real US-101 tracks are present
-# (../shared/data or MPDM_DATA_DIR) they are summarised too. The planner demo replaces this once
-# the planner lands (issues 7 and 9).
+# The README's demo (`make demo`, after the build): the MPDM planner with VBIN driving 60 s in
+# calibrated US-101-like traffic, drawn as an animated GIF, PNG frames and a timeline (out/demo/).
+# When the real US-101 tracks are present (MPDM_DATA_DIR, else ../shared/data) a 20 s replay of
+# them follows, with every vehicle's predicted behaviour against what it did and an MPDM ego
+# taking over one of them (out/demo-recorded/). docs/demos.md explains the pictures.
 set -euo pipefail
 build=${1:-build}
 mpdm="$build/bin/mpdm"
-mkdir -p out/demo
-echo "== generating 2 minutes of us101-dense traffic (seed 1)"
-"$mpdm" generate --scenario us101-dense --minutes 2 --seed 1 --out out/demo/us101-dense.csv
-echo
-echo "== reading it back"
-"$mpdm" recording info out/demo/us101-dense.csv
-echo
-echo "== its behaviour dataset"
-"$mpdm" dataset stats --cache "" out/demo/us101-dense.csv
+# Seed 17: an episode in which the ego brakes behind slow traffic, changes lanes and speeds up (in
+# most seeds of us101-dense it keeps its lane throughout).
+echo "== mpdm demo run: MPDM + VBIN, 60 s in us101-dense traffic (seed 17)"
+"$mpdm" demo run --scenario us101-dense --seconds 60 --seed 17 --ego vbin --out out/demo
 data=${MPDM_DATA_DIR:-$(cd "$(dirname "$0")/.." && pwd)/../shared/data}
-real="$data/ngsim/us101_0750am-0805am_subset370veh.csv"
-if [ -f "$real" ]; then
+real=$(ls "$data"/ngsim/us101_* 2>/dev/null | head -n 1 || true)
+if [ -n "$real" ]; then
   echo
-  echo "== the real US-101 tracks ($real)"
-  "$mpdm" recording info "$real"
+  echo "== mpdm demo recorded: 20 s of the real US-101 tracks ($real)"
+  "$mpdm" demo recorded --recording "$real" --seconds 20 --out out/demo-recorded
+else
+  echo
+  echo "(no real NGSIM tracks in $data/ngsim: skipping mpdm demo recorded)"
 fi
 echo
-echo "demo: outputs in out/demo/"
+echo "demo: pictures in out/demo/ (demo.gif, frames/, timeline.png)${real:+ and out/demo-recorded/}"

@@ -13,6 +13,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev                # JSON output and safetensors headers
   libcairo2-dev                     # pictures (PNG)
+  libgif-dev                        # animations (GIF)
 )
 
 missing=()

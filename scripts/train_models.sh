@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # Trains the bundled behaviour models (models/*.safetensors) from scratch: generates calibrated
 # traffic (six scenarios, 15 minutes each, training seeds 1-2) plus a held-out test set (seed 101),
-# then trains VBIN and VLSTM with the same data and budget and scores both on the held-out set.
-#   scripts/train_models.sh [BUILD_DIR]      (about 20-30 minutes on 2 cores)
+# then trains VBIN, VLSTM and the paper's baselines SLSTM, CLSTM and SIMP with the same data and
+# budget (EPOCHS, STRIDE, seed 1) and compares all five on the held-out set and the real US-101
+# tracks (docs/results.md).
+#   scripts/train_models.sh [BUILD_DIR]               (all five: about 2 hours on 2 cores)
+#   MODELS="slstm clstm simp" scripts/train_models.sh  (a subset)
 set -euo pipefail
 build=${1:-build}
 mpdm="$build/bin/mpdm"
@@ -18,7 +21,25 @@ for scenario in us101-free us101-dense us101-congested i80-free i80-dense i80-co
   f="$out/$scenario-seed101.csv"
   [ -f "$f" ] || "$mpdm" generate --scenario "$scenario" --minutes 15 --seed 101 --out "$f" >&2
 done
-for model in vbin vlstm; do
+for model in ${MODELS:-vbin vlstm slstm clstm simp}; do
   "$mpdm" train --model "$model" "${train[@]}" --epochs "${EPOCHS:-8}" --stride "${STRIDE:-10}" \
     --seed 1 --out "models/$model.safetensors" --curves "$out/$model.curves.csv"
 done
+held_out=()
+for scenario in us101-free us101-dense us101-congested i80-free i80-dense i80-congested; do
+  held_out+=(--data "$out/$scenario-seed101.csv")
+done
+bundled=()
+for model in vbin vlstm slstm clstm simp; do
+  [ -f "models/$model.safetensors" ] && bundled+=("models/$model.safetensors")
+done
+"$mpdm" eval --compare "${bundled[@]}" --split all "${held_out[@]}" \
+  --out-md "$out/compare_generated.md" > "$out/compare_generated.txt"
+real=()
+for f in "${MPDM_DATA_DIR:-../shared/data}"/ngsim/us101_*_subset370veh.csv; do
+  [ -f "$f" ] && real+=(--data "$f")
+done
+if [ ${#real[@]} -gt 0 ]; then
+  "$mpdm" eval --compare "${bundled[@]}" --split all "${real[@]}" \
+    --out-md "$out/compare_us101.md" > "$out/compare_us101.txt"
+fi

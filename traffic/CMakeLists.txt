@@ -14,8 +14,10 @@ mpdm_add_library(traffic
     src/generator.cc
   DEPS mpdm::policies mpdm::common nlohmann_json::nlohmann_json
   PRIVATE_DEPS Ceres::ceres)
+# The calibrated population of the source tree, for the tools and tests built here (not part of
+# the installed interface: an installed consumer passes its own file to LoadPopulation).
 target_compile_definitions(mpdm_traffic PUBLIC
-  MPDM_POPULATION_FILE="${CMAKE_CURRENT_SOURCE_DIR}/data/population.json")
+  $<BUILD_INTERFACE:MPDM_POPULATION_FILE="${CMAKE_CURRENT_SOURCE_DIR}/data/population.json">)
 
 mpdm_add_test(traffic_calibration_test
   SOURCES src/driver_population_test.cc src/car_following_data_test.cc src/calibration_test.cc
