@@ -1,4 +1,5 @@
 // `mpdm closed-loop`: the planner (or a rule-based ego) driving in calibrated traffic, scored.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -111,7 +112,18 @@ int RunClosedLoop(const ParsedArgs& args) {
     }
     progress.Finish();
   }
-  if (episodes.empty()) throw UsageError("no episodes (this shard is empty)");
+  if (args.Has("--merge")) {
+    // Slices of merged files: the same episodes for every ego (--episodes N: episodes 0..N-1),
+    // one scenario at a time (--scenario).
+    const long limit = args.Has("--episodes") ? args.GetInt("--episodes") : -1;
+    const std::vector<std::string> keep =
+        args.Has("--scenario") ? Scenarios(args.Get("--scenario")) : std::vector<std::string>{};
+    std::erase_if(episodes, [&](const EpisodeMetrics& e) {
+      return (limit >= 0 && e.episode >= limit) ||
+             (!keep.empty() && std::find(keep.begin(), keep.end(), e.scenario) == keep.end());
+    });
+  }
+  if (episodes.empty()) throw UsageError("no episodes (this shard or selection is empty)");
   const ClosedLoopSummary summary = Summarize(episodes);
   if (args.Has("--json")) {
     std::cout << ToJson(summary).dump(2) << "\n";
