@@ -41,7 +41,8 @@ asan-test: setup
 	cmake -S . -B $(BUILD)-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DMPDM_SANITIZE=ON \
 	  -DMPDM_BUILD_BENCHMARKS=OFF $(CMAKE_FLAGS)
 	cmake --build $(BUILD)-asan -j $(JOBS)
-	cd $(BUILD)-asan && ctest --output-on-failure -j $(JOBS) -LE slow
+	cd $(BUILD)-asan && LSAN_OPTIONS=suppressions=$(CURDIR)/scripts/lsan.supp \
+	  ctest --output-on-failure -j $(JOBS) -LE slow
 
 # Bounded libFuzzer run of the NGSIM parser (FUZZ_SECONDS, default 60).
 FUZZ_SECONDS ?= 60

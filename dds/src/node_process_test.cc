@@ -40,7 +40,8 @@ struct TestRecording {
     std::filesystem::create_directories(dir);
     WriteNgsimCsvFile(traffic.table, path);
     std::size_t longest = 0;
-    for (const Track& t : LoadRecordings(path).front().tracks) {
+    const std::vector<Recording> recordings = LoadRecordings(path);
+    for (const Track& t : recordings.front().tracks) {
       if (t.points.size() > longest) {
         longest = t.points.size();
         ego = t.vehicle_id;
