@@ -102,12 +102,7 @@ void Vbin<T>::IndexRows(const BehaviorBatch& batch) {
 template <typename T>
 void Vbin<T>::Forward(const BehaviorBatch& batch, nn::Matrix<T>& logits) {
   const BehaviorNetConfig& c = this->config();
-  CheckBatch(batch, c, /*with_neighbors=*/true);
-  targets_ = batch.num_targets();
-  forward_done_ = false;
-  if (targets_ == 0) {
-    logits.resize(0, c.classes);
-    forward_done_ = true;
+  if (!this->BeginForward(batch, /*with_neighbors=*/true, logits, &targets_, &forward_done_)) {
     return;
   }
   IndexRows(batch);

@@ -52,12 +52,7 @@ void Vlstm<T>::set_training(bool training) {
 template <typename T>
 void Vlstm<T>::Forward(const BehaviorBatch& batch, nn::Matrix<T>& logits) {
   const BehaviorNetConfig& c = this->config();
-  CheckBatch(batch, c, /*with_neighbors=*/false);
-  targets_ = batch.num_targets();
-  forward_done_ = false;
-  if (targets_ == 0) {
-    logits.resize(0, c.classes);
-    forward_done_ = true;
+  if (!this->BeginForward(batch, /*with_neighbors=*/false, logits, &targets_, &forward_done_)) {
     return;
   }
   // Only the targets are encoded: VLSTM never looks at the other vehicles. A vehicle listed
