@@ -10,15 +10,13 @@ target_link_libraries(mpdm PRIVATE mpdm_cli_framework mpdm::common mpdm::viz mpd
   mpdm::prediction mpdm_warnings)
 
 # Subcommand groups of optional modules: each module that exists adds its command file and a
-# MPDM_HAVE_<MODULE> definition that main.cc registers it by.
-foreach(group IN ITEMS "viz:plot_command.cc" "planner:plan_command.cc"
-                       "evaluation:closed_loop_command.cc" "dds:node_command.cc"
-                       "evaluation:demo_command.cc")
+# MPDM_HAVE_<FILE> definition that main.cc registers it by.
+foreach(group IN ITEMS "planner:plan_command.cc" "evaluation:closed_loop_command.cc"
+                       "dds:node_command.cc" "evaluation:demo_command.cc")
   string(REPLACE ":" ";" parts "${group}")
   list(GET parts 0 module)
   list(GET parts 1 file)
   if(TARGET mpdm_${module} AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${file})
-    string(TOUPPER ${module} upper)
     string(REPLACE ".cc" "" stem ${file})
     string(TOUPPER ${stem} stem_upper)
     target_sources(mpdm PRIVATE ${file})

@@ -8,7 +8,6 @@ void RegisterGenerateCommand(Registry& registry);
 void RegisterCalibrateCommand(Registry& registry);
 void RegisterDatasetCommands(Registry& registry);
 void RegisterTrainCommands(Registry& registry);
-void RegisterPlotCommands(Registry& registry);
 void RegisterPlanCommand(Registry& registry);
 void RegisterClosedLoopCommand(Registry& registry);
 void RegisterNodeCommands(Registry& registry);
@@ -22,9 +21,6 @@ int main(int argc, char** argv) {
   mpdm::cli::RegisterCalibrateCommand(registry);
   mpdm::cli::RegisterDatasetCommands(registry);
   mpdm::cli::RegisterTrainCommands(registry);
-#ifdef MPDM_HAVE_PLOT_COMMAND
-  mpdm::cli::RegisterPlotCommands(registry);
-#endif
 #ifdef MPDM_HAVE_PLAN_COMMAND
   mpdm::cli::RegisterPlanCommand(registry);
 #endif

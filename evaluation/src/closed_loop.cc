@@ -18,7 +18,6 @@ namespace mpdm {
 namespace {
 
 constexpr double kDt = kNgsimFrameSeconds;
-constexpr std::size_t kHistory = 20;
 
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
@@ -120,7 +119,7 @@ Control PlannerEgoDriver::Act(const World& world, std::size_t self, double t) {
       seen.insert(v.id);
       std::deque<VehicleState>& h = st.history[v.id];
       h.push_back(v.state);
-      if (h.size() > kHistory) h.pop_front();
+      if (h.size() > static_cast<std::size_t>(kHistoryFrames)) h.pop_front();
       TrackedVehicle tracked{v.id, v.shape, {h.begin(), h.end()}};
       if (i == self) {
         in.ego = std::move(tracked);

@@ -11,14 +11,12 @@
 namespace mpdm {
 namespace {
 
-constexpr int kHistory = 20;
-
 TrackedVehicle FromTrack(const Road& road, const Track& track, std::int32_t frame) {
   TrackedVehicle v;
   v.id = track.vehicle_id;
   v.shape.length = track.length;
   v.shape.width = track.width;
-  for (std::int32_t f = frame - kHistory + 1; f <= frame; ++f) {
+  for (std::int32_t f = frame - kHistoryFrames + 1; f <= frame; ++f) {
     if (const TrackPoint* p = track.At(f)) v.history.push_back(StateOf(road, *p));
   }
   return v;
