@@ -1,10 +1,13 @@
 // `mpdm train` and `mpdm eval`: behaviour models on recordings, per the evaluation protocol.
+#include <algorithm>
 #include <array>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <stdexcept>
 #include <string_view>
 
 #include <nlohmann/json.hpp>
@@ -36,6 +39,17 @@ int RunTrain(const ParsedArgs& args) {
   options.sample_stride = static_cast<int>(args.GetInt("--stride"));
   options.patience = static_cast<int>(args.GetInt("--patience"));
   options.class_weights = args.Has("--class-weights");
+  options.normalize = !args.Has("--no-normalization");
+  try {
+    options.virtual_neighbors = ParseVirtualNeighbors(args.Get("--virtual-neighbors"));
+  } catch (const std::invalid_argument&) {
+    throw UsageError("option --virtual-neighbors: '" + args.Get("--virtual-neighbors") +
+                     "' is not shifted_target or mean");
+  }
+  options.config.niu_output_relu = !args.Has("--no-niu-relu");
+  if (!options.config.niu_output_relu && options.kind != "vbin") {
+    throw UsageError("--no-niu-relu is for --model vbin (the NIU is VBIN's)");
+  }
   options.checkpoint = args.Has("--checkpoint") ? args.Get("--checkpoint") : "";
   const std::string out = args.Get("--out");
   options.curves_csv = args.Has("--curves") ? args.Get("--curves") : out + ".curves.csv";
@@ -65,12 +79,19 @@ int RunTrain(const ParsedArgs& args) {
   std::map<std::string, std::string> meta;
   meta["training_data"] = Sha256Hex(DatasetCacheKey(data, dataset_options));
   meta["training_files"] = Join(data);
-  meta["command"] = "mpdm train --model " + options.kind + " --data " + Join(data) + " --epochs " +
-                    std::to_string(options.max_epochs) + " --batch-size " +
-                    std::to_string(options.batch_size) + " --lr " + args.Get("--lr") + " --seed " +
-                    std::to_string(options.seed) + " --stride " +
-                    std::to_string(options.sample_stride) +
-                    (options.class_weights ? " --class-weights" : "") + " --out " + out;
+  // What reproduces this file: every option that shaped it.
+  std::string command = "mpdm train --model " + options.kind + " --data " + Join(data);
+  command += " --epochs " + std::to_string(options.max_epochs);
+  command += " --batch-size " + std::to_string(options.batch_size);
+  command += " --lr " + args.Get("--lr") + " --seed " + std::to_string(options.seed);
+  command += " --stride " + std::to_string(options.sample_stride);
+  if (options.class_weights) command += " --class-weights";
+  if (!options.normalize) command += " --no-normalization";
+  if (options.virtual_neighbors != VirtualNeighbors::kShiftedTarget) {
+    command += std::string(" --virtual-neighbors ") + ToString(options.virtual_neighbors);
+  }
+  if (!options.config.niu_output_relu) command += " --no-niu-relu";
+  meta["command"] = command + " --out " + out;
   meta["best_epoch"] = std::to_string(r.best_epoch);
   meta["train_samples"] = std::to_string(r.train_samples);
   SaveBehaviorModel(out, r.model, meta);
@@ -144,6 +165,28 @@ std::string Format(const char* format, auto... values) {
   return buffer;
 }
 
+// A model file as `mpdm eval` scores it: with --no-temperature the network's raw softmax.
+BehaviorModel LoadEvalModel(const ParsedArgs& args, const std::string& path) {
+  BehaviorModel model = LoadBehaviorModel(path);
+  if (args.Has("--no-temperature")) model.temperature = 1.0;
+  return model;
+}
+
+// Names for figures and the NLL table: the kind, and the file's stem where a kind recurs (an
+// ablation next to its reference).
+std::vector<std::string> ModelLabels(const std::vector<BehaviorModel>& models,
+                                     const std::vector<std::string>& files) {
+  std::vector<std::string> labels;
+  for (std::size_t i = 0; i < models.size(); ++i) {
+    const std::string kind = models[i].net->kind();
+    const auto same = std::count_if(models.begin(), models.end(),
+                                    [&](const BehaviorModel& m) { return m.net->kind() == kind; });
+    labels.push_back(Upper(kind) +
+                     (same > 1 ? " " + std::filesystem::path(files[i]).stem().string() : ""));
+  }
+  return labels;
+}
+
 // The dataset of the --data recordings for the --split of `mpdm eval`.
 BehaviorDataset LoadEvalDataset(const ParsedArgs& args, std::string* split) {
   *split = args.Get("--split");
@@ -164,7 +207,8 @@ int RunCompare(const ParsedArgs& args) {
   if (args.Has("--model")) throw UsageError("give either --model FILE or --compare MODEL...");
   if (args.Has("--predictions-out")) throw UsageError("--predictions-out is for one --model");
   std::vector<BehaviorModel> models;
-  for (const std::string& f : files) models.push_back(LoadBehaviorModel(f));
+  for (const std::string& f : files) models.push_back(LoadEvalModel(args, f));
+  const std::vector<std::string> labels = ModelLabels(models, files);
   std::string split;
   const BehaviorDataset ds = LoadEvalDataset(args, &split);
   const std::vector<std::size_t> samples = ds.SamplesOf(Split::kTest);
@@ -187,6 +231,9 @@ int RunCompare(const ParsedArgs& args) {
   std::string md;
   md += Format("%ld predictions (%s samples of %zu recordings), %ld LC and %ld LK events.\n\n",
                m0.samples, split.c_str(), data.size(), m0.lc_events, m0.lk_events);
+  if (args.Has("--no-temperature")) {
+    md += "Raw softmax: the models' fitted temperatures are not applied (--no-temperature).\n\n";
+  }
   md +=
       "Table III (precision, recall and F1 micro over LCL/LCR; average prediction time) and "
       "Table IV (critical FN at TTLC < 1.5 s, critical FP at TTLC > 5.5 s), plus NLL, "
@@ -213,7 +260,7 @@ int RunCompare(const ParsedArgs& args) {
   for (int b = 0; b < kTtlcBins; ++b) md += "---|";
   md += "\n";
   for (std::size_t i = 0; i < models.size(); ++i) {
-    md += "| " + Upper(models[i].net->kind()) + " |";
+    md += "| " + labels[i] + " |";
     for (double v : metrics[i].nll_by_ttlc) md += std::isnan(v) ? " |" : Format(" %.3f |", v);
     md += "\n";
   }
@@ -225,8 +272,7 @@ int RunCompare(const ParsedArgs& args) {
   }
   if (args.Has("--plots-out")) {
     std::vector<std::pair<std::string, BehaviorMetrics>> labelled;
-    for (std::size_t i = 0; i < models.size(); ++i)
-      labelled.emplace_back(Upper(models[i].net->kind()), metrics[i]);
+    for (std::size_t i = 0; i < models.size(); ++i) labelled.emplace_back(labels[i], metrics[i]);
     for (const std::string& path : WriteComparisonPlots(labelled, args.Get("--plots-out")))
       std::fprintf(stderr, "wrote %s\n", path.c_str());
   }
@@ -256,7 +302,7 @@ int RunEval(const ParsedArgs& args) {
                      "': MODEL files are for --compare");
   }
   if (args.Has("--out-md")) throw UsageError("--out-md is for --compare");
-  const BehaviorModel model = LoadBehaviorModel(args.Get("--model"));
+  const BehaviorModel model = LoadEvalModel(args, args.Get("--model"));
   std::string split;
   const BehaviorDataset ds = LoadEvalDataset(args, &split);
   const std::vector<std::string> data = args.GetAll("--data");
@@ -317,55 +363,62 @@ void RegisterTrainCommands(Registry& registry) {
            "softmax temperature on the validation split and writes a safetensors file\n"
            "with the normalisation, temperature, data digest and this command. Learning\n"
            "curves go to OUT.curves.csv. With --checkpoint, training resumes from it.",
-       .options = {{.name = "--model",
-                    .value_name = "KIND",
-                    .help = "vbin, vlstm, slstm, clstm or simp",
-                    .default_value = "vbin"},
-                   {.name = "--data",
-                    .value_name = "RECORDING",
-                    .help = "NGSIM file (repeatable)",
-                    .repeatable = true},
-                   {.name = "--out", .value_name = "FILE.safetensors", .help = "model file"},
-                   {.name = "--epochs",
-                    .value_name = "N",
-                    .help = "maximum epochs",
-                    .default_value = "20"},
-                   {.name = "--batch-size",
-                    .value_name = "N",
-                    .help = "samples per step",
-                    .default_value = "128"},
-                   {.name = "--lr",
-                    .value_name = "X",
-                    .help = "Adam learning rate",
-                    .default_value = "0.001"},
-                   {.name = "--seed",
-                    .value_name = "S",
-                    .help = "initialisation and shuffling",
-                    .default_value = "1"},
-                   {.name = "--threads",
-                    .value_name = "N",
-                    .help = "1 or 2 replicas",
-                    .default_value = "2"},
-                   {.name = "--stride",
-                    .value_name = "K",
-                    .help = "every K-th frame of the training samples",
-                    .default_value = "1"},
-                   {.name = "--patience",
-                    .value_name = "N",
-                    .help = "early-stopping patience (epochs)",
-                    .default_value = "4"},
-                   {.name = "--class-weights",
-                    .help = "weight the loss by inverse class frequency"},
-                   {.name = "--checkpoint",
-                    .value_name = "FILE",
-                    .help = "checkpoint to write and resume from"},
-                   {.name = "--curves",
-                    .value_name = "FILE.csv",
-                    .help = "learning curves (default OUT.curves.csv)"},
-                   {.name = "--cache",
-                    .value_name = "DIR",
-                    .help = "dataset cache",
-                    .default_value = "out/cache"}},
+       .options =
+           {{.name = "--model",
+             .value_name = "KIND",
+             .help = "vbin, vlstm, slstm, clstm or simp",
+             .default_value = "vbin"},
+            {.name = "--data", .value_name = "RECORDING", .help = "NGSIM file", .repeatable = true},
+            {.name = "--out", .value_name = "FILE.safetensors", .help = "model file"},
+            {.name = "--epochs",
+             .value_name = "N",
+             .help = "maximum epochs",
+             .default_value = "20"},
+            {.name = "--batch-size",
+             .value_name = "N",
+             .help = "samples per step",
+             .default_value = "128"},
+            {.name = "--lr",
+             .value_name = "X",
+             .help = "Adam learning rate",
+             .default_value = "0.001"},
+            {.name = "--seed",
+             .value_name = "S",
+             .help = "initialisation and shuffling",
+             .default_value = "1"},
+            {.name = "--threads",
+             .value_name = "N",
+             .help = "1 or 2 replicas",
+             .default_value = "2"},
+            {.name = "--stride",
+             .value_name = "K",
+             .help = "every K-th frame of the training samples",
+             .default_value = "1"},
+            {.name = "--patience",
+             .value_name = "N",
+             .help = "early-stopping patience (epochs)",
+             .default_value = "4"},
+            {.name = "--class-weights",
+             .help = "weight the loss by inverse class frequency (ablation)"},
+            {.name = "--no-normalization",
+             .help = "raw features, no training-set mean and std (ablation)"},
+            {.name = "--virtual-neighbors",
+             .value_name = "RULE",
+             .help = "empty neighbour slots: shifted_target (protocol) or mean "
+                     "(ablation)",
+             .default_value = "shifted_target"},
+            {.name = "--no-niu-relu",
+             .help = "vbin: no ReLU after the NIU's last layer (ablation)"},
+            {.name = "--checkpoint",
+             .value_name = "FILE",
+             .help = "checkpoint to write and resume from"},
+            {.name = "--curves",
+             .value_name = "FILE.csv",
+             .help = "learning curves (default OUT.curves.csv)"},
+            {.name = "--cache",
+             .value_name = "DIR",
+             .help = "dataset cache",
+             .default_value = "out/cache"}},
        .run = RunTrain});
   registry.Add(
       {.path = {"eval"},
@@ -380,31 +433,31 @@ void RegisterTrainCommands(Registry& registry) {
        .positional_name = "MODEL...",
        .min_positional = 0,
        .max_positional = -1,
-       .options = {{.name = "--model", .value_name = "FILE", .help = "model file"},
-                   {.name = "--compare", .help = "compare the MODEL files given as arguments"},
-                   {.name = "--data",
-                    .value_name = "RECORDING",
-                    .help = "NGSIM file (repeatable)",
-                    .repeatable = true},
-                   {.name = "--split",
-                    .value_name = "test|all",
-                    .help = "which samples",
-                    .default_value = "test"},
-                   {.name = "--json", .help = "machine-readable output"},
-                   {.name = "--predictions-out",
-                    .value_name = "FILE.csv",
-                    .help = "per-sample predictions"},
-                   {.name = "--out-md",
-                    .value_name = "FILE.md",
-                    .help = "--compare: the tables as Markdown"},
-                   {.name = "--plots-out",
-                    .value_name = "DIR",
-                    .help = "PNG figures (NLL and prediction distribution vs TTLC, "
-                            "reliability; with --compare all models)"},
-                   {.name = "--cache",
-                    .value_name = "DIR",
-                    .help = "dataset cache",
-                    .default_value = "out/cache"}},
+       .options =
+           {{.name = "--model", .value_name = "FILE", .help = "model file"},
+            {.name = "--compare", .help = "compare the MODEL files given as arguments"},
+            {.name = "--data", .value_name = "RECORDING", .help = "NGSIM file", .repeatable = true},
+            {.name = "--split",
+             .value_name = "test|all",
+             .help = "which samples",
+             .default_value = "test"},
+            {.name = "--no-temperature",
+             .help = "score the raw softmax, without the fitted temperature (ablation)"},
+            {.name = "--json", .help = "machine-readable output"},
+            {.name = "--predictions-out",
+             .value_name = "FILE.csv",
+             .help = "per-sample predictions"},
+            {.name = "--out-md",
+             .value_name = "FILE.md",
+             .help = "--compare: the tables as Markdown"},
+            {.name = "--plots-out",
+             .value_name = "DIR",
+             .help = "PNG figures (NLL and prediction distribution vs TTLC, "
+                     "reliability; with --compare all models)"},
+            {.name = "--cache",
+             .value_name = "DIR",
+             .help = "dataset cache",
+             .default_value = "out/cache"}},
        .run = RunEval});
 }
 

@@ -29,9 +29,9 @@ mpdm_add_test(prediction_dataset_test
 # The bundled models (models/*.safetensors), for the tests and benchmarks that serve them.
 set(MPDM_MODELS_DIR "${PROJECT_SOURCE_DIR}/models")
 
-# The planner's predictor on scenes of generated traffic (needs the traffic generator).
+# The planner's predictor and training on generated traffic (needs the traffic generator).
 mpdm_add_test(prediction_predictor_test
-  SOURCES src/behavior_predictor_test.cc
+  SOURCES src/behavior_predictor_test.cc src/training_test.cc
   DEPS mpdm::prediction mpdm::traffic)
 target_compile_definitions(prediction_predictor_test PRIVATE MPDM_MODELS_DIR="${MPDM_MODELS_DIR}")
 

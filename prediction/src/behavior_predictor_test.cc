@@ -9,10 +9,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "generated_dataset.h"
 #include "mpdm/common/error.h"
 #include "mpdm/prediction/training.h"
-#include "mpdm/traffic/generator.h"
-#include "mpdm/traffic/scenario.h"
 #include "scene_batch.h"
 
 namespace mpdm {
@@ -273,18 +272,6 @@ TEST(ConstantVelocityPredictorTest, LateralDriftDecides) {
 
 // --- Offline and online features are the same: generated traffic. ---
 
-const BehaviorDataset& Generated() {
-  static const BehaviorDataset ds = [] {
-    GeneratorOptions options;
-    options.minutes = 1.0;
-    options.seed = 11;
-    options.warmup_s = 60.0;
-    const GeneratedTraffic traffic = GenerateTraffic(MakeScenario("us101-dense"), options);
-    return BehaviorDataset::Build(BuildRecordings(traffic.table), {});
-  }();
-  return ds;
-}
-
 // The scene at a sample's frame as the planner would see it: every vehicle observed for the
 // whole 2 s (the dataset's neighbour candidates), in track order.
 struct Frame {
@@ -326,7 +313,7 @@ std::vector<std::int32_t> BusiestFrames(const BehaviorDataset& ds, std::size_t c
 }
 
 TEST(SceneBatchTest, SceneBatchIsTheDatasetBatch) {
-  const BehaviorDataset& ds = Generated();
+  const BehaviorDataset& ds = GeneratedDataset();
   ASSERT_GT(ds.samples().size(), 1000u);
   const FeatureNormalization norm = Model("vbin").normalization;
   auto vbin = Model("vbin").net;
@@ -363,8 +350,43 @@ TEST(SceneBatchTest, SceneBatchIsTheDatasetBatch) {
   EXPECT_GT(grid_cells, 0);
 }
 
+// The mean rule (an ablation) blanks exactly the virtual slots: their maneuver rows and the
+// target's connection features towards them become the training means (zero), everything about
+// the real vehicles and SIMP's insertion areas stays as under the protocol's rule.
+TEST(SceneBatchTest, MeanRuleBlanksTheVirtualSlotsAndNothingElse) {
+  const Road road = ThreeLanes();
+  const std::vector<VehicleHistory> scene = BusyScene(road, kHistoryFrames);
+  const std::array<int, kNeighbors> chosen = SelectNeighbors(scene, 0, road);
+  FeatureNormalization norm = Model("vbin").normalization;
+  ASSERT_EQ(norm.virtual_neighbors, VirtualNeighbors::kShiftedTarget);
+  const std::vector<std::size_t> targets = {0};
+  BehaviorBatch protocol, mean;
+  BuildSceneBatch(road, scene, targets, norm, false, protocol);
+  norm.virtual_neighbors = VirtualNeighbors::kMean;
+  BuildSceneBatch(road, scene, targets, norm, false, mean);
+  ASSERT_TRUE(Same(protocol.areas, mean.areas));
+  ASSERT_EQ(protocol.neighbor_row, mean.neighbor_row);
+  int virtual_slots = 0;
+  for (int k = 0; k < kNeighbors; ++k) {
+    const int row = mean.neighbor_row[static_cast<std::size_t>(k)];
+    const bool is_virtual = chosen[static_cast<std::size_t>(k)] < 0;
+    virtual_slots += is_virtual ? 1 : 0;
+    if (is_virtual) {
+      EXPECT_TRUE(mean.maneuver.row(row).isZero(0)) << ToString(static_cast<NeighborSlot>(k));
+      EXPECT_TRUE(mean.connection.row(k).isZero(0));
+      EXPECT_FALSE(protocol.maneuver.row(row).isZero(0));
+    } else {
+      EXPECT_EQ(mean.maneuver.row(row), protocol.maneuver.row(row));
+      EXPECT_EQ(mean.connection.row(k), protocol.connection.row(k));
+    }
+  }
+  // The scene has a front, a rear and one vehicle either side: the other four slots are empty.
+  EXPECT_EQ(virtual_slots, 4);
+  EXPECT_EQ(mean.maneuver.row(mean.target_row[0]), protocol.maneuver.row(protocol.target_row[0]));
+}
+
 TEST(SceneBatchTest, PredictGivesTheEvaluatedProbabilities) {
-  const BehaviorDataset& ds = Generated();
+  const BehaviorDataset& ds = GeneratedDataset();
   const Road& road = ds.recordings()[0].road;
   for (const std::string kind : {"vbin", "vlstm"}) {
     const BehaviorModel model = Model(kind);

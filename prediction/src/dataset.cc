@@ -11,6 +11,7 @@
 #include <optional>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 #include <tuple>
 #include <type_traits>
 
@@ -164,6 +165,17 @@ const char* ToString(Split s) {
       return "test";
   }
   return "?";
+}
+
+const char* ToString(VirtualNeighbors rule) {
+  return rule == VirtualNeighbors::kMean ? "mean" : "shifted_target";
+}
+
+VirtualNeighbors ParseVirtualNeighbors(std::string_view name) {
+  if (name == "shifted_target") return VirtualNeighbors::kShiftedTarget;
+  if (name == "mean") return VirtualNeighbors::kMean;
+  throw std::invalid_argument("virtual_neighbors: '" + std::string(name) +
+                              "' is not shifted_target or mean");
 }
 
 FeatureNormalization FeatureNormalization::Identity() {

@@ -91,6 +91,7 @@ class SceneBatchBuilder {
         nb_row[static_cast<std::size_t>(k)] = static_cast<int>(rows_.size());
         rows_.push_back(VirtualNeighbor(rows_[static_cast<std::size_t>(me)],
                                         static_cast<NeighborSlot>(k), road));
+        virtual_rows_.push_back(nb_row[static_cast<std::size_t>(k)]);
       }
       batch_.neighbor_row[i * kNeighbors + static_cast<std::size_t>(k)] =
           nb_row[static_cast<std::size_t>(k)];
@@ -105,10 +106,22 @@ class SceneBatchBuilder {
       nb[static_cast<std::size_t>(k)] = &rows_[static_cast<std::size_t>(nb_row[k])];
     }
     TargetFeatures(road, rows_[static_cast<std::size_t>(me)], nb, index, norm_, batch_);
+    if (norm_.virtual_neighbors == VirtualNeighbors::kMean) {
+      for (int k = 0; k < kNeighbors; ++k) {
+        if (!neighbors[static_cast<std::size_t>(k)]) {
+          batch_.connection.row(index * kNeighbors + k).setZero();
+        }
+      }
+    }
   }
 
   // Fills the maneuver rows; the batch is complete.
-  void Finish() { ManeuverRows(rows_, norm_, batch_); }
+  void Finish() {
+    ManeuverRows(rows_, norm_, batch_);
+    if (norm_.virtual_neighbors == VirtualNeighbors::kMean) {
+      for (const int r : virtual_rows_) batch_.maneuver.row(r).setZero();
+    }
+  }
 
  private:
   BehaviorBatch& batch_;
@@ -116,6 +129,7 @@ class SceneBatchBuilder {
   bool with_grid_;
   std::map<Key, int> row_of_;
   std::vector<VehicleHistory> rows_;
+  std::vector<int> virtual_rows_;
 };
 
 // The batch of a live scene: `targets` (indices into `scene`) predicted among all of `scene`,

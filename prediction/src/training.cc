@@ -29,7 +29,8 @@ nlohmann::json NormalizationJson(const FeatureNormalization& n) {
           {"connection_mean", n.connection_mean},
           {"connection_std", n.connection_std},
           {"area_mean", n.area_mean},
-          {"area_std", n.area_std}};
+          {"area_std", n.area_std},
+          {"virtual_neighbors", ToString(n.virtual_neighbors)}};
 }
 
 FeatureNormalization NormalizationFromJson(const nlohmann::json& j) {
@@ -40,6 +41,10 @@ FeatureNormalization NormalizationFromJson(const nlohmann::json& j) {
   j.at("connection_std").get_to(n.connection_std);
   j.at("area_mean").get_to(n.area_mean);
   j.at("area_std").get_to(n.area_std);
+  // Absent in files written before the rule could be chosen: they used the protocol's.
+  if (j.contains("virtual_neighbors")) {
+    n.virtual_neighbors = ParseVirtualNeighbors(j.at("virtual_neighbors").get<std::string>());
+  }
   return n;
 }
 
@@ -111,6 +116,8 @@ BehaviorModel LoadBehaviorModel(const std::string& path) {
     model.temperature = nlohmann::json::parse(need("temperature")).get<double>();
   } catch (const nlohmann::json::exception& e) {
     throw FileError(path, 0, std::string("malformed model metadata: ") + e.what());
+  } catch (const std::invalid_argument& e) {
+    throw FileError(path, 0, std::string("malformed model metadata: ") + e.what());
   }
   if (!(model.temperature > 0) || !std::isfinite(model.temperature)) {
     throw FileError(path, 0, "temperature must be positive");
@@ -136,7 +143,9 @@ TrainResult TrainBehaviorModel(const BehaviorDataset& ds, const TrainOptions& op
   result.train_samples = static_cast<long>(train.size());
 
   BehaviorModel& model = result.model;
-  model.normalization = ds.ComputeNormalization();
+  model.normalization =
+      options.normalize ? ds.ComputeNormalization() : FeatureNormalization::Identity();
+  model.normalization.virtual_neighbors = options.virtual_neighbors;
   model.net = MakeBehaviorNet<float>(options.kind, options.config, options.seed);
   std::vector<std::unique_ptr<BehaviorNet<float>>> replicas;
   for (int r = 1; r < options.threads; ++r) replicas.push_back(model.net->Clone());

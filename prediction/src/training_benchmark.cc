@@ -11,9 +11,8 @@
 
 #include <Eigen/Core>
 
+#include "generated_dataset.h"
 #include "mpdm/prediction/training.h"
-#include "mpdm/traffic/generator.h"
-#include "mpdm/traffic/scenario.h"
 
 namespace mpdm {
 namespace {
@@ -22,15 +21,10 @@ constexpr std::size_t kSamplesPerEpoch = 2048;
 
 const BehaviorDataset& SmallDataset() {
   static const BehaviorDataset ds = [] {
-    GeneratorOptions options;
-    options.minutes = 2.0;
-    options.seed = 5;
-    options.warmup_s = 60.0;
-    const GeneratedTraffic traffic = GenerateTraffic(MakeScenario("us101-dense"), options);
     DatasetOptions d;
     d.train_fraction = 1.0;  // no validation split: no validation pass or temperature fit
     d.validation_fraction = 0.0;
-    return BehaviorDataset::Build(BuildRecordings(traffic.table), d);
+    return GenerateBehaviorDataset(2.0, 5, d);
   }();
   return ds;
 }

@@ -19,6 +19,7 @@
 #include <limits>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "mpdm/common/recording.h"
@@ -61,14 +62,28 @@ struct BehaviorSample {
   std::array<std::int32_t, kGridLanes * kGridCells> grid{};  // track index, -1 empty
 };
 
+// How an empty neighbour slot reaches a network.
+//   kShiftedTarget: the protocol's virtual vehicle (VirtualNeighbor, 100 m away at the target's
+//     speed), normalised like a real one.
+//   kMean: its maneuver and connection features are the training means (zero once normalised),
+//     so the slot carries no information; an ablation of the virtual-vehicle rule. SIMP's
+//     insertion areas keep the 100 m vehicle either way (an open-ended area needs an end).
+enum class VirtualNeighbors { kShiftedTarget, kMean };
+const char* ToString(VirtualNeighbors rule);
+// Throws std::invalid_argument for anything but "shifted_target" or "mean".
+VirtualNeighbors ParseVirtualNeighbors(std::string_view name);
+
 // Mean and standard deviation of each input feature over the training split, applied to every
-// batch (and stored with every model, so that inference uses the statistics it was trained on).
+// batch (and stored with every model, so that inference uses the statistics it was trained on),
+// and the rule for empty neighbour slots the model was trained with.
 struct FeatureNormalization {
   std::array<float, kManeuverFeatures> maneuver_mean{}, maneuver_std{};
   std::array<float, kConnectionFeatures> connection_mean{}, connection_std{};
   std::array<float, kAreaFeatures> area_mean{}, area_std{};
+  VirtualNeighbors virtual_neighbors = VirtualNeighbors::kShiftedTarget;
   // Identity normalisation (mean 0, std 1).
   static FeatureNormalization Identity();
+  bool operator==(const FeatureNormalization&) const = default;
 };
 
 struct DatasetOptions {

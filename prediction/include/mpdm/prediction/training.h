@@ -44,6 +44,8 @@ struct TrainOptions {
   int sample_stride = 1;       // use every k-th training sample of an event (consecutive frames
                                // are nearly identical; stride trades little accuracy for speed)
   bool class_weights = false;  // weight classes by inverse frequency (an ablation)
+  bool normalize = true;       // false: raw features, identity statistics (an ablation)
+  VirtualNeighbors virtual_neighbors = VirtualNeighbors::kShiftedTarget;  // empty slots
   std::uint64_t seed = 1;
   int threads = 2;         // replicas, each on half of every batch
   std::string checkpoint;  // file written after every epoch ("" none); resumed from if present
