@@ -101,6 +101,10 @@ install(FILES ${PROJECT_BINARY_DIR}/vbin_mpdmConfig.cmake
 install(TARGETS mpdm RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY models/ DESTINATION ${MPDM_INSTALL_DATADIR}/models
         FILES_MATCHING PATTERN "*.safetensors")
+if(TARGET mpdm_dds)
+  # Found at run time beside the installed binary (mpdm::dds::LoopbackConfigPath).
+  install(FILES dds/config/loopback.xml DESTINATION ${MPDM_INSTALL_DATADIR}/dds)
+endif()
 if(EXISTS ${PROJECT_SOURCE_DIR}/planner/data/planner.json)
   install(FILES planner/data/planner.json DESTINATION ${MPDM_INSTALL_DATADIR})
 endif()

@@ -1,9 +1,10 @@
 #include "plan_options.h"
 
-#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
+
+#include "mpdm/common/data_files.h"
 
 namespace mpdm::cli {
 
@@ -45,19 +46,11 @@ std::string ResolvePredictor(const std::string& name) {
   }
   // $MPDM_MODELS_DIR, then the source tree this binary was built from, then an installed
   // layout (<prefix>/bin/mpdm beside <prefix>/share/vbin_mpdm/models).
-  std::vector<std::filesystem::path> dirs;
-  if (const char* env = std::getenv("MPDM_MODELS_DIR")) dirs.emplace_back(env);
-  dirs.emplace_back(MPDM_MODELS_DIR);
-  std::error_code ec;
-  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (!ec) dirs.push_back(exe.parent_path().parent_path() / "share" / "vbin_mpdm" / "models");
-  std::string tried;
-  for (const std::filesystem::path& dir : dirs) {
-    const std::filesystem::path file = dir / (name + ".safetensors");
-    if (std::filesystem::exists(file)) return file.string();
-    tried += (tried.empty() ? "" : ", ") + file.string();
-  }
-  throw UsageError("unknown predictor '" + name + "': none of " + tried +
+  const std::vector<std::filesystem::path> dirs =
+      DataDirectories("MPDM_MODELS_DIR", MPDM_MODELS_DIR, "models");
+  const std::string file = name + ".safetensors";
+  if (const auto found = FindDataFile(dirs, file)) return found->string();
+  throw UsageError("unknown predictor '" + name + "': none of " + CandidateList(dirs, file) +
                    " exists (give cv, a bundled model name or a .safetensors file)");
 }
 

@@ -1,4 +1,5 @@
-# common: geometry, lanes and NGSIM recordings. Depends on Eigen only.
+# common: geometry, lanes, NGSIM recordings and where shipped data files are found. Depends on
+# Eigen only.
 mpdm_add_library(common
   SOURCES
     src/error.cc
@@ -10,12 +11,14 @@ mpdm_add_library(common
     src/smoothing.cc
     src/lane_estimation.cc
     src/recording.cc
+    src/data_files.cc
   DEPS Eigen3::Eigen)
 
 mpdm_add_test(common_geometry_test
   SOURCES src/piecewise_linear_test.cc src/polyline_test.cc src/road_test.cc
   DEPS mpdm::common)
 mpdm_add_test(common_ngsim_test SOURCES src/ngsim_parser_test.cc DEPS mpdm::common)
+mpdm_add_test(common_data_files_test SOURCES src/data_files_test.cc DEPS mpdm::common)
 mpdm_add_test(common_recording_test
   SOURCES src/smoothing_test.cc src/recording_test.cc
   DEPS mpdm::common)

@@ -11,7 +11,8 @@ mpdm_add_library(dds
   SOURCES src/entities.cc src/topics.cc src/convert.cc src/tracker.cc src/node_base.cc
           src/planner_node.cc src/replay_node.cc src/sim_node.cc
   DEPS mpdm::msgs mpdm::planner mpdm::evaluation CycloneDDS::ddsc)
-# The shipped loopback configuration, found from the source tree (dds/config/loopback.xml).
+# The shipped loopback configuration: found in the source tree, or installed in
+# share/vbin_mpdm/dds (top-level CMakeLists.txt).
 target_compile_definitions(mpdm_dds PRIVATE MPDM_DDS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config")
 
 mpdm_add_test(dds_test

@@ -1,6 +1,11 @@
 #include "mpdm/dds/topics.h"
 
 #include <cstdlib>
+#include <filesystem>
+#include <vector>
+
+#include "mpdm/common/data_files.h"
+#include "mpdm/common/error.h"
 
 namespace mpdm::dds {
 
@@ -17,7 +22,12 @@ Qos OutputQos(double deadline_s) {
 
 std::string LoopbackConfigPath() {
   if (const char* env = std::getenv("MPDM_DDS_CONFIG"); env != nullptr && *env != '\0') return env;
-  return MPDM_DDS_CONFIG_DIR "/loopback.xml";
+  const std::vector<std::filesystem::path> dirs =
+      DataDirectories(nullptr, MPDM_DDS_CONFIG_DIR, "dds");
+  if (const auto found = FindDataFile(dirs, "loopback.xml")) return found->string();
+  throw InputError("the DDS loopback configuration is missing: none of " +
+                   CandidateList(dirs, "loopback.xml") +
+                   " exists (set MPDM_DDS_CONFIG or CYCLONEDDS_URI)");
 }
 
 std::string UseLoopbackConfigUnlessSet() {

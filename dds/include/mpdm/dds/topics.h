@@ -62,11 +62,14 @@ struct MessageTraits<mpdm_msgs_PlannerDecision> {
 };
 
 // The shipped loopback configuration (interface lo, no multicast, unicast discovery of the
-// participant indices 0..MaxAutoParticipantIndex on 127.0.0.1): its path in the source tree,
-// or MPDM_DDS_CONFIG when set in the environment.
+// participant indices 0..MaxAutoParticipantIndex on 127.0.0.1): MPDM_DDS_CONFIG when set in the
+// environment, else loopback.xml in the source tree or the installed layout
+// (<prefix>/share/vbin_mpdm/dds; DataDirectories in mpdm/common/data_files.h). Throws InputError
+// naming the places it looked when there is none.
 std::string LoopbackConfigPath();
-// Sets CYCLONEDDS_URI to file://LoopbackConfigPath() unless it is already set; returns the
-// value in effect. Must run before the first participant of the process is created.
+// Sets CYCLONEDDS_URI to file://LoopbackConfigPath() unless it is already set (then the file is
+// not looked for); returns the value in effect. Must run before the first participant of the
+// process is created.
 std::string UseLoopbackConfigUnlessSet();
 
 }  // namespace mpdm::dds
