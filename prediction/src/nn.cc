@@ -1,7 +1,6 @@
 #include "mpdm/prediction/nn.h"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -32,27 +31,6 @@ void FillRows(Eigen::MatrixBase<Derived>& m, const Vector& b) {
   for (Eigen::Index i = 0; i < m.rows(); ++i) m.row(i) = b;
 }
 
-// The four tensors of a gated recurrent layer with `gates` gates (rows gates * H), registered
-// under PyTorch's names and initialised as PyTorch does, U(+-1/sqrt(H)) for all four.
-template <typename T>
-std::array<Parameter<T>*, 4> AddRecurrentWeights(ParameterSet<T>& params, const std::string& name,
-                                                 int gates, int input_size, int hidden_size,
-                                                 std::mt19937_64& rng) {
-  MPDM_CHECK_ARGUMENT(input_size > 0 && hidden_size > 0, name,
-                      "sizes must be positive, got input " + std::to_string(input_size) +
-                          ", hidden " + std::to_string(hidden_size));
-  const int g = gates * hidden_size;
-  const std::array<Parameter<T>*, 4> w = {&params.Add(name + ".weight_ih", g, input_size),
-                                          &params.Add(name + ".weight_hh", g, hidden_size),
-                                          &params.Add(name + ".bias_ih", 1, g),
-                                          &params.Add(name + ".bias_hh", 1, g)};
-  const double k = 1.0 / std::sqrt(static_cast<double>(hidden_size));
-  for (Parameter<T>* p : w)
-    for (Eigen::Index i = 0; i < p->value.size(); ++i)
-      p->value.data()[i] = static_cast<T>(UniformDraw(rng, -k, k));
-  return w;
-}
-
 void CheckSequence(const std::string& name, Eigen::Index cols, int steps, int input_size) {
   MPDM_CHECK_ARGUMENT(steps >= 1, name, "needs at least one step");
   MPDM_CHECK_ARGUMENT(cols == static_cast<Eigen::Index>(steps) * input_size, name,
@@ -69,29 +47,6 @@ void CheckStateGradients(const std::string& name, const ConstRef<T>& dh_last,
   MPDM_CHECK_ARGUMENT(dh_all == nullptr || (dh_all->rows() == batch &&
                                             dh_all->cols() == Eigen::Index{steps} * hidden),
                       name, "all-states gradient has the wrong shape");
-}
-
-// The end of backpropagation through time, the same for every gated layer: dgi are the input
-// projections' pre-activation gradients, vehicle-major ((batch * steps) x gates H, with the frames
-// x), dgh the hidden projections', step-major (with hprev, the states before each step).
-template <typename T>
-void AccumulateRecurrentGradients(const Matrix<T>& x, const Matrix<T>& dgi, const Matrix<T>& dgh,
-                                  const Matrix<T>& hprev, int batch, int steps, Parameter<T>& w_ih,
-                                  Parameter<T>& w_hh, Parameter<T>& b_ih, Matrix<T>* dx) {
-  // Step 0 starts from h_0 = 0: it adds nothing to weight_hh's gradient.
-  if (steps > 1) {
-    const Eigen::Index rows = Eigen::Index{steps - 1} * batch;
-    w_hh.grad.noalias() += dgh.bottomRows(rows).transpose() * hprev.bottomRows(rows);
-  }
-  const Eigen::Index in = w_ih.value.cols();
-  const Eigen::Map<const Matrix<T>> frames(x.data(), Eigen::Index{batch} * steps, in);
-  w_ih.grad.noalias() += dgi.transpose() * frames;
-  b_ih.grad.row(0) += dgi.colwise().sum();
-  if (dx != nullptr) {
-    dx->resize(batch, Eigen::Index{steps} * in);
-    Eigen::Map<Matrix<T>> dframes(dx->data(), Eigen::Index{batch} * steps, in);
-    dframes.noalias() = dgi * w_ih.value;
-  }
 }
 
 }  // namespace
@@ -227,27 +182,32 @@ void Relu<T>::Backward(const ConstRef<T>& dy, Matrix<T>& dx) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Gru
+// RecurrentLayer
 
 template <typename T>
-Gru<T>::Gru(ParameterSet<T>& params, const std::string& name, int input_size, int hidden_size,
-            std::mt19937_64& rng)
+RecurrentLayer<T>::RecurrentLayer(ParameterSet<T>& params, const std::string& name, int gates,
+                                  int input_size, int hidden_size, std::mt19937_64& rng)
     : in_(input_size), hidden_(hidden_size) {
-  const auto w = AddRecurrentWeights(params, name, 3, input_size, hidden_size, rng);
-  w_ih_ = w[0];
-  w_hh_ = w[1];
-  b_ih_ = w[2];
-  b_hh_ = w[3];
+  MPDM_CHECK_ARGUMENT(input_size > 0 && hidden_size > 0, name,
+                      "sizes must be positive, got input " + std::to_string(input_size) +
+                          ", hidden " + std::to_string(hidden_size));
+  const int g = gates * hidden_size;
+  w_ih_ = &params.Add(name + ".weight_ih", g, input_size);
+  w_hh_ = &params.Add(name + ".weight_hh", g, hidden_size);
+  b_ih_ = &params.Add(name + ".bias_ih", 1, g);
+  b_hh_ = &params.Add(name + ".bias_hh", 1, g);
+  const double k = 1.0 / std::sqrt(static_cast<double>(hidden_size));
+  for (Parameter<T>* p : {w_ih_, w_hh_, b_ih_, b_hh_})
+    for (Eigen::Index i = 0; i < p->value.size(); ++i)
+      p->value.data()[i] = static_cast<T>(UniformDraw(rng, -k, k));
 }
 
 template <typename T>
-void Gru<T>::Forward(const ConstRef<T>& x, int steps, Matrix<T>& h_last, Matrix<T>* h_all) {
+void RecurrentLayer<T>::BeginForward(const ConstRef<T>& x, int steps, const ConstRef<T>& bias,
+                                     Matrix<T>* h_all) {
   CheckSequence(w_ih_->name, x.cols(), steps, in_);
-  const int batch = static_cast<int>(x.rows());
-  const int hs = hidden_, g = 3 * hidden_;
-  batch_ = batch;
+  batch_ = static_cast<int>(x.rows());
   steps_ = steps;
-
   // All steps' input projections in one product: the frame-major batch x (steps * in) matrix is
   // the (batch * steps) x in matrix of single frames.
   const T* xdata = x.data();
@@ -255,29 +215,66 @@ void Gru<T>::Forward(const ConstRef<T>& x, int steps, Matrix<T>& h_last, Matrix<
     x_ = x;
     xdata = x_.data();
   }
-  const Eigen::Map<const Matrix<T>> frames(xdata, Eigen::Index{batch} * steps, in_);
+  const Eigen::Map<const Matrix<T>> frames(xdata, Eigen::Index{batch_} * steps, in_);
+  gi_.resize(frames.rows(), bias.cols());
+  FillRows(gi_, bias.row(0));
+  gi_.noalias() += frames * w_ih_->value.transpose();
+  h_.setZero(batch_, hidden_);
+  if (training_) hprev_.resize(frames.rows(), hidden_);
+  if (h_all != nullptr) h_all->resize(batch_, Eigen::Index{steps} * hidden_);
+}
+
+template <typename T>
+void RecurrentLayer<T>::CheckBackward(const ConstRef<T>& dh_last, const Matrix<T>* dh_all) const {
+  if (!training_) throw std::logic_error(w_ih_->name + ": Backward in inference mode");
+  MPDM_CHECK_ARGUMENT(steps_ > 0, w_ih_->name, "Backward before Forward");
+  CheckStateGradients(w_ih_->name, dh_last, dh_all, batch_, steps_, hidden_);
+}
+
+template <typename T>
+void RecurrentLayer<T>::EndBackward(const Matrix<T>& dgh, Matrix<T>* dx) {
+  const Matrix<T>& dgi = gi_;
+  // b_hh is added where W_hh h is (the GRU's b_hn inside r's product too): dgh is its gradient.
+  b_hh_->grad.row(0) += dgh.colwise().sum();
+  // Step 0 starts from h_0 = 0: it adds nothing to weight_hh's gradient.
+  if (steps_ > 1) {
+    const Eigen::Index later = Eigen::Index{steps_ - 1} * batch_;
+    w_hh_->grad.noalias() += dgh.bottomRows(later).transpose() * hprev_.bottomRows(later);
+  }
+  const Eigen::Index rows = Eigen::Index{batch_} * steps_;
+  const Eigen::Map<const Matrix<T>> frames(x_.data(), rows, in_);
+  w_ih_->grad.noalias() += dgi.transpose() * frames;
+  b_ih_->grad.row(0) += dgi.colwise().sum();
+  if (dx != nullptr) {
+    dx->resize(batch_, Eigen::Index{steps_} * in_);
+    Eigen::Map<Matrix<T>> dframes(dx->data(), rows, in_);
+    dframes.noalias() = dgi * w_ih_->value;
+  }
+  steps_ = 0;  // gi_ now holds gradients: a second Backward needs a new Forward
+}
+
+// ---------------------------------------------------------------------------------------------
+// Gru
+
+template <typename T>
+void Gru<T>::Forward(const ConstRef<T>& x, int steps, Matrix<T>& h_last, Matrix<T>* h_all) {
+  const int hs = hidden_, g = 3 * hidden_;
   // The hidden biases of r and z are constant terms of the same sums: folded in here once.
   // That of n is multiplied by r and stays in the per-step product.
   bias_.resize(1, g);
   bias_.row(0) = b_ih_->value.row(0);
   bias_.leftCols(2 * hs) += b_hh_->value.leftCols(2 * hs);
-  gi_.resize(frames.rows(), g);
-  FillRows(gi_, bias_.row(0));
-  gi_.noalias() += frames * w_ih_->value.transpose();
+  this->BeginForward(x, steps, bias_, h_all);
   bias_.leftCols(2 * hs).setZero();
   bias_.rightCols(hs) = b_hh_->value.rightCols(hs);  // now the per-step bias [0, 0, b_hn]
+  const int batch = batch_;
 
-  h_.setZero(batch, hs);
   gh_.resize(batch, g);
   const Eigen::Index cache_rows = training_ ? Eigen::Index{batch} * steps : batch;
   r_.resize(cache_rows, hs);
   z_.resize(cache_rows, hs);
   n_.resize(cache_rows, hs);
-  if (training_) {
-    ghn_.resize(cache_rows, hs);
-    hprev_.resize(cache_rows, hs);
-  }
-  if (h_all != nullptr) h_all->resize(batch, Eigen::Index{steps} * hs);
+  if (training_) ghn_.resize(cache_rows, hs);
 
   for (int t = 0; t < steps; ++t) {
     const ConstStrided<T> gi(gi_.data() + Eigen::Index{t} * g, batch, g,
@@ -317,13 +314,11 @@ void Gru<T>::ForwardSteps(const std::vector<Matrix<T>>& xs, Matrix<T>& h_last, M
 
 template <typename T>
 void Gru<T>::Backward(const ConstRef<T>& dh_last, const Matrix<T>* dh_all, Matrix<T>* dx) {
-  if (!training_) throw std::logic_error(w_ih_->name + ": Backward in inference mode");
-  MPDM_CHECK_ARGUMENT(steps_ > 0, w_ih_->name, "Backward before Forward");
+  this->CheckBackward(dh_last, dh_all);
   const int batch = batch_, steps = steps_, hs = hidden_, g = 3 * hidden_;
-  CheckStateGradients(w_ih_->name, dh_last, dh_all, batch, steps, hs);
 
-  // dgi_ is vehicle-major like gi_ (one product with the frames below), dgh_ step-major like the
-  // caches (one product with hprev_).
+  // dgi_ is vehicle-major like gi_ (one product with the frames in EndBackward), dgh_ step-major
+  // like the caches (one product with hprev_).
   Matrix<T>& dgi = gi_;  // the projections are not needed any more: reuse their storage
   Matrix<T> dgh(Eigen::Index{steps} * batch, g);
   Matrix<T> dh = dh_last;
@@ -349,9 +344,7 @@ void Gru<T>::Backward(const ConstRef<T>& dh_last, const Matrix<T>* dh_all, Matri
       dh.noalias() += dgh_t * w_hh_->value;
     }
   }
-  b_hh_->grad.row(0) += dgh.colwise().sum();
-  AccumulateRecurrentGradients(x_, dgi, dgh, hprev_, batch, steps, *w_ih_, *w_hh_, *b_ih_, dx);
-  steps_ = 0;  // gi_ now holds gradients: a second Backward needs a new Forward
+  this->EndBackward(dgh, dx);
 }
 
 template <typename T>
@@ -369,45 +362,21 @@ void Gru<T>::BackwardSteps(const ConstRef<T>& dh_last, const Matrix<T>* dh_all,
 // Lstm
 
 template <typename T>
-Lstm<T>::Lstm(ParameterSet<T>& params, const std::string& name, int input_size, int hidden_size,
-              std::mt19937_64& rng)
-    : in_(input_size), hidden_(hidden_size) {
-  const auto w = AddRecurrentWeights(params, name, 4, input_size, hidden_size, rng);
-  w_ih_ = w[0];
-  w_hh_ = w[1];
-  b_ih_ = w[2];
-  b_hh_ = w[3];
-}
-
-template <typename T>
 void Lstm<T>::Forward(const ConstRef<T>& x, int steps, Matrix<T>& h_last, Matrix<T>* h_all) {
-  CheckSequence(w_ih_->name, x.cols(), steps, in_);
-  const int batch = static_cast<int>(x.rows());
   const int hs = hidden_, g = 4 * hidden_;
-  batch_ = batch;
-  steps_ = steps;
-  const T* xdata = x.data();
-  if (training_ || x.outerStride() != x.cols()) {
-    x_ = x;
-    xdata = x_.data();
-  }
-  // All steps' input projections and both biases in one product (see Gru::Forward).
-  const Eigen::Map<const Matrix<T>> frames(xdata, Eigen::Index{batch} * steps, in_);
-  gi_.resize(frames.rows(), g);
-  FillRows(gi_, b_ih_->value.row(0) + b_hh_->value.row(0));
-  gi_.noalias() += frames * w_ih_->value.transpose();
+  // Both biases are constant terms of every gate's sum: folded into the input projections once
+  // (see Gru::Forward).
+  this->BeginForward(x, steps, b_ih_->value + b_hh_->value, h_all);
+  const int batch = batch_;
 
-  h_.setZero(batch, hs);
   c_.setZero(batch, hs);
   a_.resize(batch, g);
   if (training_) {
     const Eigen::Index rows = Eigen::Index{batch} * steps;
     gates_.resize(rows, g);
     tanh_c_.resize(rows, hs);
-    hprev_.resize(rows, hs);
     cprev_.resize(rows, hs);
   }
-  if (h_all != nullptr) h_all->resize(batch, Eigen::Index{steps} * hs);
   for (int t = 0; t < steps; ++t) {
     const ConstStrided<T> gi(gi_.data() + Eigen::Index{t} * g, batch, g,
                              Eigen::OuterStride<>(Eigen::Index{steps} * g));
@@ -439,10 +408,8 @@ void Lstm<T>::Forward(const ConstRef<T>& x, int steps, Matrix<T>& h_last, Matrix
 
 template <typename T>
 void Lstm<T>::Backward(const ConstRef<T>& dh_last, const Matrix<T>* dh_all, Matrix<T>* dx) {
-  if (!training_) throw std::logic_error(w_ih_->name + ": Backward in inference mode");
-  MPDM_CHECK_ARGUMENT(steps_ > 0, w_ih_->name, "Backward before Forward");
+  this->CheckBackward(dh_last, dh_all);
   const int batch = batch_, steps = steps_, hs = hidden_, g = 4 * hidden_;
-  CheckStateGradients(w_ih_->name, dh_last, dh_all, batch, steps, hs);
   // Pre-activation gradients, vehicle-major in gi_'s storage (one product with the frames) and
   // step-major (one product with hprev_): the same numbers in two orders.
   Matrix<T>& dgi = gi_;
@@ -473,9 +440,7 @@ void Lstm<T>::Backward(const ConstRef<T>& dh_last, const Matrix<T>* dh_all, Matr
       dh.noalias() = da_t * w_hh_->value;
     }
   }
-  b_hh_->grad.row(0) += da.colwise().sum();  // both biases enter every gate alike
-  AccumulateRecurrentGradients(x_, dgi, da, hprev_, batch, steps, *w_ih_, *w_hh_, *b_ih_, dx);
-  steps_ = 0;  // gi_ now holds gradients: a second Backward needs a new Forward
+  this->EndBackward(da, dx);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -783,6 +748,8 @@ template class Linear<float>;
 template class Linear<double>;
 template class Relu<float>;
 template class Relu<double>;
+template class RecurrentLayer<float>;
+template class RecurrentLayer<double>;
 template class Gru<float>;
 template class Gru<double>;
 template class Lstm<float>;

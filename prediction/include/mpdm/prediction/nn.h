@@ -145,6 +145,48 @@ class Relu {
   Matrix<T> y_;
 };
 
+// What Gru and Lstm have in common: the sizes, the four tensors of PyTorch's layout with `gates`
+// blocks of H rows, the frame-major input and the input projections of all steps at once. Only
+// the gate equations differ, so those are all the layers add.
+template <typename T>
+class RecurrentLayer {
+ public:
+  int input_size() const { return in_; }
+  int hidden_size() const { return hidden_; }
+  void set_training(bool training) { training_ = training; }
+
+ protected:
+  // Registers "NAME.weight_ih" (gates H x in), "NAME.weight_hh" (gates H x H), "NAME.bias_ih",
+  // "NAME.bias_hh" (1 x gates H), initialised as PyTorch does, U(+-1/sqrt(H)) for all four.
+  RecurrentLayer(ParameterSet<T>& params, const std::string& name, int gates, int input_size,
+                 int hidden_size, std::mt19937_64& rng);
+
+  // The start of Forward: checks x, sets batch_ and steps_, writes gi_ = bias + frames W_ih^T
+  // (bias 1 x gates H: the biases that are constant terms of the pre-activations, which the
+  // layer chooses), h_ = 0 and sizes hprev_ (training) and h_all (if non-null).
+  void BeginForward(const ConstRef<T>& x, int steps, const ConstRef<T>& bias, Matrix<T>* h_all);
+  // Backward's preconditions (throw std::logic_error, std::invalid_argument).
+  void CheckBackward(const ConstRef<T>& dh_last, const Matrix<T>* dh_all) const;
+  // The end of Backward: gi_ must hold the input projections' pre-activation gradients
+  // (vehicle-major like the frames), dgh the hidden projections' (step-major like hprev_).
+  // Accumulates the four parameter gradients, writes dx if non-null and consumes gi_.
+  void EndBackward(const Matrix<T>& dgh, Matrix<T>* dx);
+
+  int in_, hidden_;
+  bool training_ = true;
+  Parameter<T>* w_ih_;
+  Parameter<T>* w_hh_;
+  Parameter<T>* b_ih_;
+  Parameter<T>* b_hh_;
+  int batch_ = 0, steps_ = 0;
+  Matrix<T> x_;   // frame-major input, viewed as (batch * steps) x in
+  Matrix<T> gi_;  // (batch * steps) x gates H, row b * steps + t: W_i x + the folded biases
+  Matrix<T> h_;   // batch x H, the running state
+  // Cache of training, step-major ((steps * batch) x H, block t = rows t*batch ..): the state
+  // before the step.
+  Matrix<T> hprev_;
+};
+
 // Gated recurrent unit (Cho et al. 2014) with PyTorch's gate convention, h_0 = 0:
 //   r = sigma(W_ir x + b_ir + W_hr h + b_hr)
 //   z = sigma(W_iz x + b_iz + W_hz h + b_hz)
@@ -154,13 +196,11 @@ class Relu {
 // "NAME.bias_hh" (1 x 3H), rows in the order r, z, n; initialised as PyTorch does,
 // U(+-1/sqrt(H)) for all four. The same weights are applied to every batch row (vehicle).
 template <typename T>
-class Gru {
+class Gru : public RecurrentLayer<T> {
  public:
   Gru(ParameterSet<T>& params, const std::string& name, int input_size, int hidden_size,
-      std::mt19937_64& rng);
-  int input_size() const { return in_; }
-  int hidden_size() const { return hidden_; }
-  void set_training(bool training) { training_ = training; }
+      std::mt19937_64& rng)
+      : RecurrentLayer<T>(params, name, 3, input_size, hidden_size, rng) {}
 
   // x: batch x (steps * input_size), frame-major (row b = [x_b(0), x_b(1), ...]), steps >= 1.
   // Writes the last hidden state (batch x H) and, if h_all is non-null, all of them,
@@ -179,22 +219,16 @@ class Gru {
                      std::vector<Matrix<T>>* dxs);
 
  private:
-  int in_, hidden_;
-  bool training_ = true;
-  Parameter<T>* w_ih_;
-  Parameter<T>* w_hh_;
-  Parameter<T>* b_ih_;
-  Parameter<T>* b_hh_;
-  int batch_ = 0, steps_ = 0;
-  Matrix<T> x_;       // frame-major input, viewed as (batch * steps) x in
-  Matrix<T> gi_;      // (batch * steps) x 3H, row b * steps + t: W_i x + b_i + [b_hr, b_hz, 0]
+  using Base = RecurrentLayer<T>;
+  using Base::b_hh_, Base::b_ih_, Base::batch_, Base::gi_, Base::h_, Base::hidden_, Base::hprev_,
+      Base::in_, Base::steps_, Base::training_, Base::w_hh_, Base::w_ih_;
+
+  // gi_ holds W_i x + b_i + [b_hr, b_hz, 0].
   Matrix<T> gh_;      // batch x 3H of the current step: W_h h + [0, 0, b_hn]
   Matrix<T> bias_;    // 1 x 3H
-  Matrix<T> h_;       // batch x H, the running state
   Matrix<T> packed_;  // ForwardSteps' frame-major input
-  // Caches of training, step-major ((steps * batch) x H, block t = rows t*batch ..): the gates,
-  // W_hn h + b_hn and the state before the step.
-  Matrix<T> r_, z_, n_, ghn_, hprev_;
+  // Caches of training, laid out as hprev_: the gates and W_hn h + b_hn.
+  Matrix<T> r_, z_, n_, ghn_;
 };
 
 // Long short-term memory (Hochreiter & Schmidhuber 1997) with PyTorch's gate convention and
@@ -206,13 +240,11 @@ class Gru {
 // "NAME.bias_hh" (1 x 4H), rows in the order i, f, g, o; initialised as PyTorch does,
 // U(+-1/sqrt(H)) for all four. Same batch layout and call contract as Gru (Forward and Backward).
 template <typename T>
-class Lstm {
+class Lstm : public RecurrentLayer<T> {
  public:
   Lstm(ParameterSet<T>& params, const std::string& name, int input_size, int hidden_size,
-       std::mt19937_64& rng);
-  int input_size() const { return in_; }
-  int hidden_size() const { return hidden_; }
-  void set_training(bool training) { training_ = training; }
+       std::mt19937_64& rng)
+      : RecurrentLayer<T>(params, name, 4, input_size, hidden_size, rng) {}
 
   // As Gru::Forward: x batch x (steps * input_size) frame-major, steps >= 1; the last hidden
   // state (batch x H) and, if h_all is non-null, all of them (batch x (steps * H)).
@@ -222,20 +254,16 @@ class Lstm {
   void Backward(const ConstRef<T>& dh_last, const Matrix<T>* dh_all, Matrix<T>* dx);
 
  private:
-  int in_, hidden_;
-  bool training_ = true;
-  Parameter<T>* w_ih_;
-  Parameter<T>* w_hh_;
-  Parameter<T>* b_ih_;
-  Parameter<T>* b_hh_;
-  int batch_ = 0, steps_ = 0;
-  Matrix<T> x_;   // frame-major input, viewed as (batch * steps) x in
-  Matrix<T> gi_;  // (batch * steps) x 4H, row b * steps + t: W_i x + b_i + b_h
-  Matrix<T> a_;   // batch x 4H: the current step's pre-activations
-  Matrix<T> h_, c_;
+  using Base = RecurrentLayer<T>;
+  using Base::b_hh_, Base::b_ih_, Base::batch_, Base::gi_, Base::h_, Base::hidden_, Base::hprev_,
+      Base::steps_, Base::training_, Base::w_hh_, Base::w_ih_;
+
+  // gi_ holds W_i x + b_i + b_h.
+  Matrix<T> a_;  // batch x 4H: the current step's pre-activations
+  Matrix<T> c_;
   // Caches of training, step-major ((steps * batch) x .., block t = rows t*batch ..): the
-  // activated gates [i, f, g, o], tanh(c') and the states before the step.
-  Matrix<T> gates_, tanh_c_, hprev_, cprev_;
+  // activated gates [i, f, g, o], tanh(c') and the cell states before the step.
+  Matrix<T> gates_, tanh_c_, cprev_;
 };
 
 // 2-D convolution (cross-correlation, as PyTorch's Conv2d) with valid padding and stride 1 on a
@@ -408,6 +436,8 @@ extern template class Linear<float>;
 extern template class Linear<double>;
 extern template class Relu<float>;
 extern template class Relu<double>;
+extern template class RecurrentLayer<float>;
+extern template class RecurrentLayer<double>;
 extern template class Gru<float>;
 extern template class Gru<double>;
 extern template class Lstm<float>;
