@@ -3,7 +3,7 @@
 # at a time (same data, budget and seed as scripts/train_models.sh), a second seed of each as the
 # yardstick for run-to-run noise, then every variant next to the bundled model on the held-out
 # generated traffic and on the real US-101 tracks, with and without the fitted temperature.
-#   scripts/ablations.sh [BUILD_DIR]   (about 45 minutes on 2 cores; needs out/train from
+#   scripts/ablations.sh [BUILD_DIR]   (about an hour on 2 cores; needs out/train from
 #                                       scripts/train_models.sh, which generates it first)
 # Variants already in out/ablation are not retrained.
 set -euo pipefail
@@ -46,13 +46,18 @@ real=()
 for f in "${MPDM_DATA_DIR:-../shared/data}"/ngsim/us101_*_subset370veh.csv; do
   [ -f "$f" ] && real+=(--data "$f")
 done
-for temperature in "" --no-temperature; do
-  suffix=${temperature:+-raw}
-  "$mpdm" eval --compare "${models[@]}" --split all "${held_out[@]}" $temperature \
-    --out-md "$out/generated$suffix.md" --json > "$out/generated$suffix.json"
-  if [ ${#real[@]} -gt 0 ]; then
-    "$mpdm" eval --compare "${models[@]}" --split all "${real[@]}" $temperature \
-      --out-md "$out/us101$suffix.md" --json > "$out/us101$suffix.json"
-  fi
-done
-echo "wrote $out/generated.md, $out/generated-raw.md and (with the real tracks) $out/us101*.md" >&2
+compare() {  # NAME DATA_ARGS... -- MODEL... [--no-temperature]
+  local name=$1
+  shift
+  echo "== scoring $name" >&2
+  "$mpdm" eval --compare --split all "$@" --out-md "$out/$name.md" --json > "$out/$name.json"
+}
+compare generated "${held_out[@]}" "${models[@]}"
+# The fitted temperature as an ablation of its own: the bundled models' raw softmax.
+compare generated-raw "${held_out[@]}" models/vbin.safetensors models/vlstm.safetensors \
+  --no-temperature
+if [ ${#real[@]} -gt 0 ]; then
+  compare us101 "${real[@]}" "${models[@]}"
+  compare us101-raw "${real[@]}" models/vbin.safetensors models/vlstm.safetensors --no-temperature
+fi
+echo "wrote $out/{generated,generated-raw,us101,us101-raw}.{md,json}" >&2
