@@ -23,10 +23,13 @@ std::string TempPath(const std::string& name) {
   return ::testing::TempDir() + "training_test_" + std::to_string(::getpid()) + "_" + name;
 }
 
-TrainOptions Quick(const std::string& kind, int epochs) {
+// A short run: `epochs` over every `stride`-th training sample (the tests also run under the
+// sanitizers, about 30 times slower).
+TrainOptions Quick(const std::string& kind, int epochs, int stride) {
   TrainOptions o;
   o.kind = kind;
   o.max_epochs = epochs;
+  o.sample_stride = stride;
   o.batch_size = 64;
   o.threads = 1;
   return o;
@@ -60,7 +63,7 @@ double PriorNll(const BehaviorDataset& ds, Split scored) {
 TEST(TrainingTest, LearnsMoreThanTheClassPriorOnGeneratedTraffic) {
   const BehaviorDataset& ds = GeneratedDataset();
   ASSERT_GT(ds.SamplesOf(Split::kValidation).size(), 50u);
-  const TrainResult r = TrainBehaviorModel(ds, Quick("vlstm", 4));
+  const TrainResult r = TrainBehaviorModel(ds, Quick("vlstm", 2, 1));
   ASSERT_FALSE(r.curve.empty());
   EXPECT_EQ(r.train_samples, static_cast<long>(ds.SamplesOf(Split::kTrain).size()));
   EXPECT_GE(r.best_epoch, 1);
@@ -74,7 +77,7 @@ TEST(TrainingTest, LearnsMoreThanTheClassPriorOnGeneratedTraffic) {
 
 TEST(TrainingTest, DeterministicForASeedAndDifferentForAnother) {
   const BehaviorDataset& ds = GeneratedDataset();
-  TrainOptions o = Quick("vlstm", 1);
+  TrainOptions o = Quick("vlstm", 1, 8);
   const auto a = Probabilities(TrainBehaviorModel(ds, o).model, ds, Split::kTest);
   const auto b = Probabilities(TrainBehaviorModel(ds, o).model, ds, Split::kTest);
   o.seed = 2;
@@ -85,8 +88,7 @@ TEST(TrainingTest, DeterministicForASeedAndDifferentForAnother) {
 
 TEST(TrainingTest, TheFeaturePipelineIsTheModelsAndSurvivesItsFile) {
   const BehaviorDataset& ds = GeneratedDataset();
-  TrainOptions o = Quick("vbin", 1);
-  o.sample_stride = 4;  // what is checked is the pipeline, not the fit
+  TrainOptions o = Quick("vbin", 1, 8);  // what is checked is the pipeline, not the fit
   const TrainResult normalised = TrainBehaviorModel(ds, o);
   EXPECT_EQ(normalised.model.normalization, ds.ComputeNormalization());
 
@@ -118,7 +120,7 @@ void EditNormalization(const std::string& path, const auto& edit) {
 
 TEST(ModelFileTest, OlderFilesUseTheProtocolsVirtualRuleAndUnknownRulesAreRefused) {
   const BehaviorDataset& ds = GeneratedDataset();
-  TrainOptions o = Quick("vlstm", 1);
+  TrainOptions o = Quick("vlstm", 1, 8);
   o.virtual_neighbors = VirtualNeighbors::kMean;
   const std::string path = TempPath("old.safetensors");
   SaveBehaviorModel(path, TrainBehaviorModel(ds, o).model);
