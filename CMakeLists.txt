@@ -106,5 +106,6 @@ if(TARGET mpdm_dds)
   install(FILES dds/config/loopback.xml DESTINATION ${MPDM_INSTALL_DATADIR}/dds)
 endif()
 if(EXISTS ${PROJECT_SOURCE_DIR}/planner/data/planner.json)
-  install(FILES planner/data/planner.json DESTINATION ${MPDM_INSTALL_DATADIR})
+  install(FILES planner/data/planner.json planner/data/planner-horizon6.json
+          DESTINATION ${MPDM_INSTALL_DATADIR})
 endif()

@@ -11,7 +11,8 @@ mpdm_add_test(planner_test
   DEPS mpdm::planner)
 target_include_directories(planner_test PRIVATE src)
 target_compile_definitions(planner_test PRIVATE
-  MPDM_PLANNER_CONFIG_FILE="${CMAKE_CURRENT_SOURCE_DIR}/data/planner.json")
+  MPDM_PLANNER_CONFIG_FILE="${CMAKE_CURRENT_SOURCE_DIR}/data/planner.json"
+  MPDM_PLANNER_HORIZON6_FILE="${CMAKE_CURRENT_SOURCE_DIR}/data/planner-horizon6.json")
 
 mpdm_add_benchmark(planner_benchmark SOURCES src/planner_benchmark.cc DEPS mpdm::planner)
 if(TARGET planner_benchmark)

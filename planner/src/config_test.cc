@@ -24,6 +24,14 @@ TEST(PlannerConfigTest, ShippedFileHoldsTheDefaults) {
   EXPECT_EQ(ToJson(LoadPlannerConfig(MPDM_PLANNER_CONFIG_FILE)), ToJson(PlannerConfig{}));
 }
 
+TEST(PlannerConfigTest, ShippedHorizonSixVariantChangesOnlyItsTwoKeys) {
+  // planner/data/planner-horizon6.json (docs/planning.md): 6 s horizon, no lane-change cost.
+  PlannerConfig expected;
+  expected.horizon = 6.0;
+  expected.weights.lane_change = 0.0;
+  EXPECT_EQ(ToJson(LoadPlannerConfig(MPDM_PLANNER_HORIZON6_FILE)), ToJson(expected));
+}
+
 TEST(PlannerConfigTest, MissingKeysKeepDefaultsAndKnownKeysApply) {
   const PlannerConfig c = PlannerConfigFromJson(
       nlohmann::json::parse(R"({"max_scenarios": 4, "weights": {"jerk": 0.5}, "seed": 7})"));
