@@ -67,7 +67,8 @@ struct BehaviorSample {
 //     speed), normalised like a real one.
 //   kMean: its maneuver and connection features are the training means (zero once normalised),
 //     so the slot carries no information; an ablation of the virtual-vehicle rule. SIMP's
-//     insertion areas keep the 100 m vehicle either way (an open-ended area needs an end).
+//     insertion areas keep the 100 m vehicle either way (an open-ended area needs an end), and
+//     the training statistics (ComputeNormalization) are those of the protocol's rule.
 enum class VirtualNeighbors { kShiftedTarget, kMean };
 const char* ToString(VirtualNeighbors rule);
 // Throws std::invalid_argument for anything but "shifted_target" or "mean".
