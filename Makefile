@@ -44,7 +44,7 @@ asan-test: setup
 	cd $(BUILD)-asan && LSAN_OPTIONS=suppressions=$(CURDIR)/scripts/lsan.supp \
 	  ctest --output-on-failure -j $(JOBS) -LE slow
 
-# Bounded libFuzzer run of the NGSIM parser (FUZZ_SECONDS, default 60).
+# Bounded libFuzzer run of the NGSIM and highD readers (FUZZ_SECONDS, default 60).
 FUZZ_SECONDS ?= 60
 fuzz: setup
 	CC=clang CXX=clang++ cmake -S . -B $(BUILD)-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \

@@ -1,5 +1,5 @@
-# common: geometry, lanes, NGSIM recordings and where shipped data files are found. Depends on
-# Eigen only.
+# common: geometry, lanes, NGSIM and highD recordings and where shipped data files are found.
+# Depends on Eigen, and on zlib for gzip-compressed recordings.
 mpdm_add_library(common
   SOURCES
     src/error.cc
@@ -11,8 +11,11 @@ mpdm_add_library(common
     src/smoothing.cc
     src/lane_estimation.cc
     src/recording.cc
+    src/highd.cc
+    src/text_input.cc
     src/data_files.cc
-  DEPS Eigen3::Eigen)
+  DEPS Eigen3::Eigen
+  PRIVATE_DEPS ZLIB::ZLIB)
 
 mpdm_add_test(common_geometry_test
   SOURCES src/piecewise_linear_test.cc src/polyline_test.cc src/road_test.cc
@@ -22,8 +25,10 @@ mpdm_add_test(common_data_files_test SOURCES src/data_files_test.cc DEPS mpdm::c
 mpdm_add_test(common_recording_test
   SOURCES src/smoothing_test.cc src/recording_test.cc
   DEPS mpdm::common)
+mpdm_add_test(common_highd_test SOURCES src/highd_test.cc DEPS mpdm::common ZLIB::ZLIB)
 
 mpdm_add_benchmark(ngsim_benchmark SOURCES src/ngsim_benchmark.cc DEPS mpdm::common)
+mpdm_add_benchmark(highd_benchmark SOURCES src/highd_benchmark.cc DEPS mpdm::common)
 
 if(MPDM_BUILD_FUZZERS)
   add_executable(ngsim_parser_fuzzer src/ngsim_parser_fuzzer.cc)

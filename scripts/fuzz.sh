@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Bounded libFuzzer run of the NGSIM parser.
+# Bounded libFuzzer run of the recording readers (NGSIM and highD).
 #   usage: scripts/fuzz.sh BUILD_DIR SECONDS
 # BUILD_DIR is a build configured with -DMPDM_BUILD_FUZZERS=ON (clang). The corpus lives in
 # BUILD_DIR/fuzz-corpus and grows across runs; it is seeded with small valid inputs of each
@@ -56,6 +56,31 @@ cat > "$corpus/seed_bad_values" <<'SEED'
 Vehicle_ID,Frame_ID,Local_X,Local_Y,v_Vel,Lane_ID
 3.5,1,nan,inf,1e999,99999999999
 1,2,abc,,0x10
+SEED
+# highD: a tracks file at 5 Hz (two vehicles, a lane change, a gap), the meta files, bad values.
+cat > "$corpus/seed_highd_tracks" <<'SEED'
+frame,id,x,y,width,height,xVelocity,yVelocity,xAcceleration,yAcceleration,frontSightDistance,backSightDistance,dhw,thw,ttc,precedingXVelocity,precedingId,followingId,leftPrecedingId,leftAlongsideId,leftFollowingId,rightPrecedingId,rightAlongsideId,rightFollowingId,laneId
+1,1,362.26,21.68,4.85,2.12,40.85,0.00,0.30,0.04,55.31,364.69,0.00,0.00,0.00,0.00,0,3,0,0,0,0,0,6,5
+2,1,370.04,21.68,4.85,2.12,40.92,0.01,0.33,0.02,47.54,372.46,0.00,0.00,0.00,0.00,0,14,0,0,0,0,0,6,5
+3,1,378.2,20.9,4.85,2.12,40.95,-1.2,0.33,0.02,47.54,372.46,0.00,0.00,0.00,0.00,0,14,0,0,0,0,0,6,4
+6,1,402.2,18.9,4.85,2.12,40.95,-1.2,0.33,0.02,47.54,372.46,0.00,0.00,0.00,0.00,0,14,0,0,0,0,0,6,4
+1,2,100.5,9.1,12.1,2.5,-25.3,0.10,0.00,0.00,55.31,364.69,0.00,0.00,0.00,0.00,0,3,0,0,0,0,0,6,2
+2,2,95.4,9.1,12.1,2.5,-25.3,0.10,0.00,0.00,55.31,364.69,0.00,0.00,0.00,0.00,0,3,0,0,0,0,0,6,2
+SEED
+cat > "$corpus/seed_highd_meta" <<'SEED'
+id,frameRate,locationId,speedLimit,month,weekDay,startTime,duration,totalDrivenDistance,totalDrivenTime,numVehicles,numCars,numTrucks,upperLaneMarkings,lowerLaneMarkings
+1,5,2,-1.00,,,,901.40,410685.89,13860.80,1047,863,184,8.51;12.59;16.43,21.00;24.96;28.80
+SEED
+cat > "$corpus/seed_highd_tracks_meta" <<'SEED'
+id,width,height,initialFrame,finalFrame,numFrames,class,drivingDirection,traveledDistance,minXVelocity,maxXVelocity,meanXVelocity,minDHW,minTHW,minTTC,numLaneChanges
+1,4.85,2.12,1,7,7,Car,2,48.95,40.85,41.27,41.06,-1.00,-1.00,-1.00,0
+2,12.10,2.50,1,26,26,Truck,1,162.18,32.04,32.87,32.47,113.36,3.53,-1.00,0
+SEED
+cat > "$corpus/seed_highd_bad" <<'SEED'
+frame,id,x,y,width,height,xVelocity,yVelocity
+1,1,nan,1e400,-4,2,1,0
+1,1,0,0,4,2,1,0
+0,-1,0,0,4,2
 SEED
 
 log="$build_dir/fuzz.log"

@@ -14,6 +14,7 @@ PACKAGES=(
   nlohmann-json3-dev                # JSON output and safetensors headers
   libcairo2-dev                     # pictures (PNG)
   libgif-dev                        # animations (GIF)
+  zlib1g-dev                        # gzip-compressed recordings (highD)
 )
 
 missing=()

@@ -1,4 +1,6 @@
-// The real NGSIM pieces in MPDM_DATA_DIR: counts as their SOURCE.md files state them.
+// The real NGSIM pieces and highD recordings in MPDM_DATA_DIR: counts as their SOURCE.md files
+// state them.
+#include <algorithm>
 #include <cmath>
 #include <set>
 
@@ -75,6 +77,86 @@ TEST(RealRecordingTest, VehicleTwoIsTheCanonicalFirstTrack) {
   EXPECT_EQ(t.last_frame(), 449);
   // It enters at 4.000 ft per frame = 40 ft/s = 12.19 m/s.
   EXPECT_NEAR(t.points[5].vx, 12.19, 0.6);
+}
+
+// ---- highD (highd/SOURCE.md, "Counts") ------------------------------------------------------
+
+struct HighDExpected {
+  const char* id;
+  int location;
+  double duration_s;
+  std::size_t tracks, cars, trucks, rows;
+  int lane_changes;  // markings crossed between laneId runs held >= 1 s
+  int lanes;         // per direction
+};
+
+class HighDRecordingTest : public ::testing::TestWithParam<HighDExpected> {};
+
+TEST_P(HighDRecordingTest, MatchesTheCountsOfSourceMd) {
+  const HighDExpected& e = GetParam();
+  MPDM_REQUIRE_DATA(path, std::string("highd/") + e.id + "_tracks.csv.gz");
+  const std::vector<Recording> recs = LoadRecordings(path);
+  ASSERT_EQ(recs.size(), 2u);
+  std::size_t rows = 0, tracks = 0, cars = 0, trucks = 0;
+  std::set<std::int64_t> ids;
+  int crossings = 0;
+  double duration = 0;
+  std::size_t points = 0, backwards = 0;
+  for (const Recording& rec : recs) {
+    EXPECT_EQ(rec.format, RecordingFormat::kHighD);
+    EXPECT_EQ(rec.location, "highd-" + std::to_string(e.location));
+    EXPECT_EQ(static_cast<int>(rec.road.lanes().size()), e.lanes);
+    rows += rec.rows;
+    tracks += rec.tracks.size();
+    for (const Track& t : rec.tracks) {
+      ids.insert(t.vehicle_id);
+      (t.vehicle_class == 3 ? trucks : cars)++;
+      // A straight highway: every 10 Hz point moves forwards at a plausible speed, but for a
+      // few of the data's own artefacts (vehicle 496 of recording 26 starts at +1 m/s against
+      // its direction; stop and go jitters a few cm/s backwards, SOURCE.md's non-monotone steps).
+      for (const TrackPoint& p : t.points) {
+        ++points;
+        backwards += p.vx < -0.1 ? 1 : 0;
+        ASSERT_LT(p.vx, 70.0) << "vehicle " << t.vehicle_id << " frame " << p.frame;
+      }
+    }
+    crossings += static_cast<int>(FindLaneCrossings(rec).size());
+    duration = std::max(duration, (rec.last_frame - 1) * 0.1);
+  }
+  EXPECT_LE(backwards, points / 2000) << backwards << " of " << points << " points backwards";
+  EXPECT_EQ(rows, e.rows);
+  EXPECT_EQ(tracks, e.tracks);
+  EXPECT_EQ(ids.size(), e.tracks);
+  EXPECT_EQ(cars, e.cars);
+  EXPECT_EQ(trucks, e.trucks);
+  // The last 5 Hz frame is at duration - 0.2 s.
+  EXPECT_NEAR(duration, e.duration_s - 0.2, 0.05);
+  // Ours: the centre 0.3 m past the marking and both lanes held 1 s at 10 Hz; SOURCE.md's: runs of
+  // the file's laneId held 5 frames at 5 Hz. They differ at the section's ends: vehicle 23 of
+  // recording 01 crosses 0.8 s before its track ends, which SOURCE.md counts and we do not (we
+  // count 112, 260, 208, 230, 325). Such changes never make LC events (1 s after is needed).
+  EXPECT_NEAR(crossings, e.lane_changes, std::max(3.0, 0.07 * e.lane_changes));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    HighD, HighDRecordingTest,
+    ::testing::Values(HighDExpected{"01", 2, 901.4, 1047, 863, 184, 69304, 119, 2},
+                      HighDExpected{"06", 3, 1212.4, 1368, 1004, 364, 90616, 261, 3},
+                      HighDExpected{"26", 1, 1120.4, 2708, 2301, 407, 316131, 206, 3},
+                      HighDExpected{"30", 1, 1202.0, 2135, 1675, 460, 151288, 234, 3},
+                      HighDExpected{"36", 1, 1241.6, 2543, 1955, 588, 189452, 327, 3}));
+
+TEST(HighDRecordingTest, LaneOneIsNextToTheMedianInBothDirections) {
+  MPDM_REQUIRE_DATA(path, "highd/01_tracks.csv.gz");
+  // Recording 01: upper markings 8.51;12.59;16.43, lower 21.00;24.96;28.80 (image y).
+  for (const Recording& rec : LoadRecordings(path)) {
+    const Lane& one = rec.road.lane(1);
+    const Lane& two = rec.road.lane(2);
+    EXPECT_GT(one.centre_offset(0.0), two.centre_offset(0.0));  // lane 1 left of lane 2
+    const double w1 = rec.driving_direction == 1 ? 16.43 - 12.59 : 24.96 - 21.00;
+    EXPECT_NEAR(one.width(0.0), w1, 1e-9) << rec.driving_direction;
+    EXPECT_NEAR(one.LeftEdge(0.0), 0.0, 1e-9);  // the median marking is the reference line
+  }
 }
 
 }  // namespace

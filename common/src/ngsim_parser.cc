@@ -27,6 +27,7 @@
 
 #include "mpdm/common/error.h"
 #include "mpdm/common/ngsim.h"
+#include "text_input.h"
 
 namespace mpdm {
 
@@ -126,27 +127,6 @@ bool IsMissingValue(std::string_view s) {
          EqualsIgnoreCase(s, "NaN") || EqualsIgnoreCase(s, "null");
 }
 
-// A field shown in a message: at most 40 bytes, non-printable bytes escaped, so that a binary
-// file gives a readable one-line error.
-std::string Quoted(std::string_view s) {
-  constexpr std::size_t kMax = 40;
-  std::string out = "'";
-  for (std::size_t i = 0; i < s.size() && i < kMax; ++i) {
-    const auto c = static_cast<unsigned char>(s[i]);
-    if (c >= 0x20 && c < 0x7f && c != '\'') {
-      out += static_cast<char>(c);
-    } else {
-      constexpr char kHex[] = "0123456789abcdef";
-      out += "\\x";
-      out += kHex[c >> 4];
-      out += kHex[c & 15];
-    }
-  }
-  if (s.size() > kMax) out += "...";
-  out += "'";
-  return out;
-}
-
 std::string ColumnPrefix(NgsimColumn c) {
   return "column " + std::string(kColumnNames[static_cast<int>(c)]) + ": ";
 }
@@ -172,34 +152,6 @@ bool LookUpColumn(std::string_view name, NgsimColumn* column) {
   }
   return false;
 }
-
-// Iterates over the lines of a buffer; a line excludes its '\n' and a trailing '\r'.
-class LineCursor {
- public:
-  explicit LineCursor(std::string_view text) : text_(text) {}
-
-  bool Next(std::string_view* line) {
-    if (pos_ >= text_.size()) return false;
-    const char* begin = text_.data() + pos_;
-    const std::size_t rest = text_.size() - pos_;
-    const void* nl = std::memchr(begin, '\n', rest);
-    std::size_t len =
-        nl != nullptr ? static_cast<std::size_t>(static_cast<const char*>(nl) - begin) : rest;
-    pos_ += nl != nullptr ? len + 1 : len;
-    ++line_number_;
-    if (len > 0 && begin[len - 1] == '\r') --len;
-    *line = std::string_view(begin, len);
-    return true;
-  }
-
-  std::size_t line_number() const { return line_number_; }
-  std::size_t position() const { return pos_; }
-
- private:
-  std::string_view text_;
-  std::size_t pos_ = 0;
-  std::size_t line_number_ = 0;
-};
 
 // Splits a line into fields: at commas (each field trimmed) or at runs of blanks.
 template <bool kComma>
@@ -1055,6 +1007,8 @@ NgsimTable ReadNgsimFile(const std::string& path, const NgsimReadOptions& option
   struct stat st {};
   if (::fstat(fd, &st) != 0) throw FileError(path, 0, "cannot open: " + ErrnoMessage(errno));
   if (S_ISDIR(st.st_mode)) throw FileError(path, 0, "cannot open: " + ErrnoMessage(EISDIR));
+  if (S_ISREG(st.st_mode) && IsGzipFile(path))
+    return ParseNgsim(ReadWholeFile(path), path, options);
 
   if (S_ISREG(st.st_mode) && st.st_size > 0) {
     const auto size = static_cast<std::size_t>(st.st_size);

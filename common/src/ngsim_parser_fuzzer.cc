@@ -1,6 +1,9 @@
-// libFuzzer target for the NGSIM reader: any input must either parse or raise InputError (in
-// practice FileError); anything else (another exception, a crash, a sanitizer report) is a bug.
-// Two further properties are checked, aborting on a violation:
+// libFuzzer target for the recording readers, NGSIM and highD: any input must either parse or
+// raise InputError (in practice FileError); anything else (another exception, a crash, a
+// sanitizer report) is a bug. The input is read as an NGSIM table, as each of the three highD
+// files, and, where it parses as a highD tracks file, turned into recordings (road frames and 10 Hz
+// resampling) with tracksMeta made from its rows and a frame rate taken from its first byte.
+// Two further properties of the NGSIM reader are checked, aborting on a violation:
 //  - the parser reads well-formed lines by a fast path and everything else field by field; a
 //    vertical tab after every line break (a blank to the parser) sends every line the slow way,
 //    and must give the same rows or the same error;
@@ -16,7 +19,9 @@
 #include <string_view>
 
 #include "mpdm/common/error.h"
+#include "mpdm/common/highd.h"
 #include "mpdm/common/ngsim.h"
+#include "mpdm/common/recording.h"
 
 namespace {
 
@@ -58,10 +63,51 @@ bool SameRows(const mpdm::NgsimTable& a, const mpdm::NgsimTable& b) {
   return true;
 }
 
+void FuzzHighD(std::string_view text, std::uint8_t first_byte) {
+  try {
+    mpdm::ParseHighDRecordingMeta(text, "fuzz-meta");
+  } catch (const mpdm::InputError&) {
+  }
+  try {
+    mpdm::ParseHighDTracksMeta(text, "fuzz-tracks-meta");
+  } catch (const mpdm::InputError&) {
+  }
+  mpdm::HighDTable table;
+  try {
+    table.rows = mpdm::ParseHighDTracks(text, "fuzz-tracks");
+  } catch (const mpdm::InputError&) {
+    return;
+  }
+  table.source = "fuzz-tracks";
+  table.meta.frame_rate = 1.0 + first_byte % 30;
+  table.meta.upper_lane_markings = {2.0, 6.0, 10.0};
+  table.meta.lower_lane_markings = {14.0, 18.0, 22.0};
+  for (const mpdm::HighDTrackRow& r : table.rows) {
+    if (!table.tracks_meta.empty() && table.tracks_meta.back().id == r.id) {
+      table.tracks_meta.back().final_frame = r.frame;
+      continue;
+    }
+    mpdm::HighDTrackMeta m;
+    m.id = r.id;
+    m.width = r.width;
+    m.height = r.height;
+    m.initial_frame = m.final_frame = r.frame;
+    m.driving_direction = 1 + static_cast<int>(r.id % 2);
+    table.tracks_meta.push_back(m);
+  }
+  try {
+    for (const mpdm::Recording& rec : mpdm::BuildHighDRecordings(table)) {
+      mpdm::FindLaneCrossings(rec);
+    }
+  } catch (const mpdm::InputError&) {
+  }
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);
+  FuzzHighD(text, size > 0 ? data[0] : 0);
   const Outcome fast = Parse(text);
 
   std::string padded;

@@ -6,9 +6,11 @@
 #include <numeric>
 
 #include "mpdm/common/error.h"
+#include "mpdm/common/highd.h"
 #include "mpdm/common/lane_estimation.h"
 #include "mpdm/common/smoothing.h"
 #include "mpdm/common/units.h"
+#include "text_input.h"
 
 namespace mpdm {
 namespace {
@@ -170,8 +172,23 @@ std::vector<Recording> BuildRecordings(const NgsimTable& table, const RecordingO
   return out;
 }
 
+const char* ToString(RecordingFormat format) {
+  return format == RecordingFormat::kHighD ? "highD" : "NGSIM";
+}
+
 std::vector<Recording> LoadRecordings(const std::string& path, const RecordingOptions& options) {
+  if (IsHighDTracksHeader(ReadFirstLine(path))) return BuildHighDRecordings(ReadHighD(path));
   return BuildRecordings(ReadNgsimFile(path), options);
+}
+
+std::optional<std::size_t> FindRecordingOfVehicle(const std::vector<Recording>& recordings,
+                                                  std::int64_t id) {
+  for (std::size_t i = 0; i < recordings.size(); ++i) {
+    for (const Track& t : recordings[i].tracks) {
+      if (t.vehicle_id == id) return i;
+    }
+  }
+  return std::nullopt;
 }
 
 std::vector<LaneCrossing> FindLaneCrossings(const Recording& recording, bool main_only,

@@ -94,7 +94,8 @@ struct NgsimReadOptions {
 NgsimTable ParseNgsim(std::string_view text, std::string_view source,
                       const NgsimReadOptions& options = {});
 
-// Reads a file (memory mapped). Throws FileError when it cannot be opened, or as ParseNgsim.
+// Reads a file (memory mapped; a gzip-compressed file is inflated first). Throws FileError when it
+// cannot be opened or inflated, or as ParseNgsim.
 NgsimTable ReadNgsimFile(const std::string& path, const NgsimReadOptions& options = {});
 
 // Writes the portal CSV form with a header and all 25 columns, NGSIM's 3 decimals for lengths.

@@ -3,8 +3,8 @@
 // on the road geometry estimated from the data itself.
 //
 // Road frame: x along the direction of travel (NGSIM Local_Y), y to the LEFT (minus Local_X), in
-// metres, origin at the section's left edge and Local_Y = 0. The road's reference line is the
-// x axis, so Frenet s = x and d = y on recordings.
+// metres, origin at the section's left edge and Local_Y = 0 (highD: highd.h). The road's reference
+// line is the x axis, so Frenet s = x and d = y on recordings.
 
 #include <cstdint>
 #include <optional>
@@ -59,8 +59,16 @@ struct RecordingOptions {
   double lane_entry_margin_m = 0.3;
 };
 
+// Which dataset a recording was read from: the behaviour protocol differs (highD tracks are
+// short, ../shared/docs/behavior-evaluation.md "highD recordings").
+enum class RecordingFormat { kNgsim, kHighD };
+const char* ToString(RecordingFormat format);
+
 struct Recording {
-  std::string source;    // file the table came from
+  RecordingFormat format = RecordingFormat::kNgsim;
+  int driving_direction = 0;      // highD: 1 (upper lanes) or 2 (lower lanes); NGSIM: 0
+  double source_frame_rate = 10;  // Hz of the file; tracks are at 10 Hz whatever it was
+  std::string source;             // file the table came from
   std::string location;  // "us-101", "i-80", ... (lower case as in NGSIM's Location column)
   Road road{"", Polyline::Straight({0, 0}, 0, 1), {}};
   std::vector<Track> tracks;  // sorted by (vehicle_id, segment)
@@ -76,10 +84,19 @@ struct Recording {
 // Throws InputError naming the source for a table no recording can be built from.
 std::vector<Recording> BuildRecordings(const NgsimTable& table,
                                        const RecordingOptions& options = {});
-// ReadNgsimFile + BuildRecordings. The location of a file without a Location column is guessed
-// from its name ("us101", "i-80", ...), else "unknown".
+// The recordings of a file, NGSIM or highD (highd.h), told apart by the file's header (plain or
+// gzip). NGSIM: ReadNgsimFile + BuildRecordings; the location of a file without a Location column
+// is guessed from its name ("us101", "i-80", ...), else "unknown". highD: the file is the tracks
+// file, ReadHighD + BuildHighDRecordings (one recording per driving direction). Throws FileError
+// naming the file that cannot be read or parsed.
 std::vector<Recording> LoadRecordings(const std::string& path,
                                       const RecordingOptions& options = {});
+
+// The recording of `recordings` that holds vehicle `id` (a highD file gives one recording per
+// driving direction, so a vehicle is looked up, not assumed to be in the first); nullopt when
+// none does.
+std::optional<std::size_t> FindRecordingOfVehicle(const std::vector<Recording>& recordings,
+                                                  std::int64_t id);
 
 // Lane changes: a lane is entered when the centre is lane_entry_margin_m past its dividing line
 // and stays entered for min_lane_hold_frames, having held the old lane as long. The crossing's
