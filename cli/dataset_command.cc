@@ -49,7 +49,13 @@ nlohmann::json Stats(const BehaviorDataset& ds) {
                     {"samples", ttlc[static_cast<std::size_t>(b)]}});
   }
   nlohmann::json sources = nlohmann::json::array();
-  for (const Recording& r : ds.recordings()) sources.push_back(r.source + " (" + r.location + ")");
+  for (const Recording& r : ds.recordings()) {
+    sources.push_back(r.source + " (" + r.location +
+                      (r.format == RecordingFormat::kHighD
+                           ? ", direction " + std::to_string(r.driving_direction)
+                           : std::string()) +
+                      ")");
+  }
   return {{"recordings", sources},
           {"events", total_events},
           {"lc_events", lc_events},
@@ -125,9 +131,11 @@ void RegisterDatasetCommands(Registry& registry) {
        .description =
            "Builds the behaviour dataset of the RECORDINGs as "
            "../shared/docs/behavior-evaluation.md\n"
-           "fixes it (LC and LK events, 80 samples each, labels LK/LCL/LCR, vehicle-disjoint\n"
-           "70/10/20 split per recording) and reports it in the paper's terms. Built datasets\n"
-           "are cached in --cache (keyed by the files' contents and the protocol version).",
+           "fixes it (LC and LK events, up to 80 samples each, labels LK/LCL/LCR,\n"
+           "vehicle-disjoint 70/10/20 split per recording) and reports it in the paper's\n"
+           "terms. NGSIM files and highD tracks files (NN_tracks.csv[.gz], the highD rules\n"
+           "of that protocol) can be mixed. Built datasets are cached in --cache (keyed by\n"
+           "the files' contents and the protocol version).",
        .positional_name = "RECORDING...",
        .min_positional = 1,
        .max_positional = -1,

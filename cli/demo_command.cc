@@ -152,7 +152,10 @@ int RunRecorded(const ParsedArgs& args) {
   const std::string path = args.Has("--recording") ? args.Get("--recording") : DefaultRecording();
   std::vector<Recording> recordings = LoadRecordings(path);
   if (recordings.empty()) throw InputError(path + ": holds no recording");
-  const Recording& rec = recordings.front();
+  const Recording& rec =
+      recordings[args.Has("--ego")
+                     ? FindRecordingOfVehicle(recordings, args.GetInt("--ego")).value_or(0)
+                     : 0];
   const RecordedReplay replay(rec, FindLaneCrossings(rec));
 
   std::optional<std::size_t> ego_track;
@@ -341,7 +344,8 @@ void RegisterDemoCommands(Registry& registry) {
   std::vector<OptionSpec> recorded = {
       {.name = "--recording",
        .value_name = "FILE",
-       .help = "NGSIM recording (default: the first us101_* file in $MPDM_DATA_DIR/ngsim, else "
+       .help = "NGSIM file or highD NN_tracks.csv[.gz] (default: the first us101_* file in "
+               "$MPDM_DATA_DIR/ngsim, else "
                "../shared/data/ngsim)"},
       {.name = "--ego",
        .value_name = "ID",
@@ -365,7 +369,8 @@ void RegisterDemoCommands(Registry& registry) {
   AddPlannerOptions(recorded);
   registry.Add(
       {.path = {"demo", "recorded"},
-       .summary = "replay a real NGSIM recording with predictions and an MPDM ego, as pictures",
+       .summary =
+           "replay a real NGSIM or highD recording with predictions and an MPDM ego, as pictures",
        .description =
            "Replays the recording frame by frame. Every vehicle's behaviour is predicted from its\n"
            "recorded 2 s history (--predictor) and drawn as three arrows (opacity = likelihood)\n"

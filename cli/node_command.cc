@@ -187,7 +187,8 @@ int RunReplay(const ParsedArgs& args) {
   const std::string file = RecordingArg(args, "--recording");
   std::vector<Recording> recordings = LoadRecordings(file);
   if (recordings.empty()) throw InputError(file + ": no recording");
-  dds::ReplayNode node(std::move(recordings.front()), options);
+  const std::size_t which = FindRecordingOfVehicle(recordings, options.ego_id).value_or(0);
+  dds::ReplayNode node(std::move(recordings[which]), options);
   watcher.OnSignal([&] { node.Stop(); });
   node.Run();
   watcher.OnSignal(nullptr);
@@ -249,7 +250,8 @@ void RegisterNodeCommands(Registry& registry) {
       {.name = "--config", .value_name = "FILE.json", .help = "planner configuration"},
       {.name = "--road",
        .value_name = "SPEC",
-       .help = "the sources' road: an NGSIM file (its estimated road), sim:SCENARIO (the "
+       .help = "the sources' road: an NGSIM file (its estimated road), a highD tracks file "
+               "(direction 1), sim:SCENARIO (the "
                "simulator's) or scenario:NAME",
        .default_value = "the first US-101 file in $MPDM_DATA_DIR/ngsim"},
       {.name = "--rate", .value_name = "HZ", .help = "planning rate", .default_value = "10"},
@@ -280,7 +282,7 @@ void RegisterNodeCommands(Registry& registry) {
   std::vector<OptionSpec> replay_options = {
       {.name = "--recording",
        .value_name = "FILE",
-       .help = "NGSIM file",
+       .help = "NGSIM file or highD NN_tracks.csv[.gz]",
        .default_value = "the first US-101 file in $MPDM_DATA_DIR/ngsim"},
       {.name = "--ego", .value_name = "ID", .help = "the vehicle published as the ego"},
       {.name = "--rate",
@@ -293,7 +295,7 @@ void RegisterNodeCommands(Registry& registry) {
   AddNodeOptions(replay_options);
   registry.Add(
       {.path = {"node", "replay"},
-       .summary = "play an NGSIM recording as DDS vehicle states, one vehicle as the ego",
+       .summary = "play an NGSIM or highD recording as DDS vehicle states, one vehicle as the ego",
        .description =
            "Writes every vehicle of each 10 Hz frame on mpdm/tracked_vehicles, then --ego's\n"
            "state on mpdm/ego_state; vehicles that leave are disposed. The window defaults to\n"

@@ -57,10 +57,11 @@ int RunPlan(const ParsedArgs& args) {
     }
     std::vector<Recording> recordings = LoadRecordings(args.Get("--recording"));
     if (recordings.empty()) throw InputError(args.Get("--recording") + ": holds no recording");
-    scene.input = PlanningInputFromRecording(recordings.front(),
-                                             static_cast<std::int32_t>(args.GetInt("--frame")),
+    const Recording& rec =
+        recordings[FindRecordingOfVehicle(recordings, args.GetInt("--ego")).value_or(0)];
+    scene.input = PlanningInputFromRecording(rec, static_cast<std::int32_t>(args.GetInt("--frame")),
                                              args.GetInt("--ego"));
-    scene.road = std::make_shared<Road>(recordings.front().road);
+    scene.road = std::make_shared<Road>(rec.road);
     scene.description =
         args.Get("--recording") + " frame " + args.Get("--frame") + ", ego " + args.Get("--ego");
   } else {
@@ -92,7 +93,7 @@ void RegisterPlanCommand(Registry& registry) {
       {.name = "--scene", .value_name = "FILE.json", .help = "a scene file (docs/planning.md)"},
       {.name = "--recording",
        .value_name = "FILE",
-       .help = "an NGSIM recording (with --frame, --ego)"},
+       .help = "an NGSIM file or highD NN_tracks.csv[.gz] (with --frame, --ego)"},
       {.name = "--frame", .value_name = "N", .help = "the recording's Frame_ID to plan at"},
       {.name = "--ego", .value_name = "ID", .help = "the recorded vehicle that plays the ego"},
       {.name = "--desired-speed",

@@ -1,4 +1,4 @@
-// `mpdm recording ...`: inspect and convert NGSIM trajectory files.
+// `mpdm recording ...`: inspect NGSIM and highD trajectory files, convert NGSIM ones.
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -51,8 +51,12 @@ nlohmann::json RecordingJson(const Recording& rec) {
                      {"mean_width_m", s.mean_width},
                      {"mean_centre_offset_m", s.mean_centre}});
   }
+  const bool highd = rec.format == RecordingFormat::kHighD;
   return {{"source", rec.source},
+          {"format", ToString(rec.format)},
           {"location", rec.location},
+          {"driving_direction", rec.driving_direction},
+          {"source_frame_rate_hz", rec.source_frame_rate},
           {"rows", rec.rows},
           {"vehicles", vehicles.size()},
           {"tracks", rec.tracks.size()},
@@ -60,7 +64,9 @@ nlohmann::json RecordingJson(const Recording& rec) {
           {"first_frame", rec.first_frame},
           {"last_frame", rec.last_frame},
           {"duration_s", rec.duration_s()},
-          {"lanes_from", rec.lane_ids_from_file ? "Lane_ID" : "Local_X"},
+          {"lanes_from", highd                    ? "lane markings"
+                         : rec.lane_ids_from_file ? "Lane_ID"
+                                                  : "Local_X"},
           {"lanes", lanes},
           {"lane_changes",
            {{"total", crossings.size()},
@@ -70,15 +76,25 @@ nlohmann::json RecordingJson(const Recording& rec) {
 }
 
 void PrintRecording(const nlohmann::json& j) {
-  std::printf("%s  (location %s)\n", j["source"].get<std::string>().c_str(),
-              j["location"].get<std::string>().c_str());
+  if (j["format"] == "highD") {
+    const int d = j["driving_direction"].get<int>();
+    std::printf(
+        "%s  (highD, location %s, driving direction %d: %s lanes, %.0f Hz resampled to "
+        "10 Hz)\n",
+        j["source"].get<std::string>().c_str(), j["location"].get<std::string>().c_str(), d,
+        d == 1 ? "upper" : "lower", j["source_frame_rate_hz"].get<double>());
+  } else {
+    std::printf("%s  (location %s)\n", j["source"].get<std::string>().c_str(),
+                j["location"].get<std::string>().c_str());
+  }
   std::printf("  rows          %zu\n", j["rows"].get<std::size_t>());
   std::printf("  vehicles      %zu  (%zu tracks)\n", j["vehicles"].get<std::size_t>(),
               j["tracks"].get<std::size_t>());
   std::printf("  frames        %zu  (Frame_ID %d..%d)\n", j["frames"].get<std::size_t>(),
               j["first_frame"].get<int>(), j["last_frame"].get<int>());
   std::printf("  duration      %.1f s\n", j["duration_s"].get<double>());
-  std::printf("  lanes         %zu, estimated from %s\n", j["lanes"].size(),
+  std::printf("  lanes         %zu, %s %s\n", j["lanes"].size(),
+              j["format"] == "highD" ? "from the" : "estimated from",
               j["lanes_from"].get<std::string>().c_str());
   std::printf("      id  kind        width_m  centre_d_m  s_range_m\n");
   for (const auto& l : j["lanes"]) {
@@ -120,13 +136,15 @@ int RunConvert(const ParsedArgs& args) {
 
 void RegisterRecordingCommands(Registry& registry) {
   registry.Add({.path = {"recording", "info"},
-                .summary = "summarise NGSIM trajectory files: counts, lanes, lane changes",
+                .summary = "summarise NGSIM or highD trajectory files: counts, lanes, lane changes",
                 .description =
-                    "Reads each FILE (original NGSIM .txt, the data portal's CSV, or a header CSV\n"
-                    "with a subset of the columns), one summary per location in the file: rows,\n"
-                    "vehicles, frames, duration, the lane geometry estimated from the data, and\n"
-                    "the lane changes between main lanes (a centre crossing a dividing line, the\n"
-                    "new lane held for at least 1 s).",
+                    "Reads each FILE (original NGSIM .txt, the data portal's CSV, a header CSV\n"
+                    "with a subset of the columns, or a highD NN_tracks.csv[.gz] with its meta\n"
+                    "files beside it; gzip is read either way), one summary per location (NGSIM)\n"
+                    "or driving direction (highD): rows, vehicles, frames (10 Hz), duration, the\n"
+                    "lanes (estimated from NGSIM data, highD's lane markings), and the lane\n"
+                    "changes between main lanes (a centre crossing a dividing line, the new lane\n"
+                    "held for at least 1 s).",
                 .positional_name = "FILE...",
                 .min_positional = 1,
                 .max_positional = -1,

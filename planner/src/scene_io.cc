@@ -114,8 +114,11 @@ PlanningScene LoadPlanningScene(const std::string& path) {
       }
       std::vector<Recording> recordings = LoadRecordings(rec.string());
       if (recordings.empty()) throw InputError(rec.string() + ": holds no recording");
-      auto road = std::make_shared<Road>(recordings.front().road);
-      scene.input = PlanningInputFromRecording(recordings.front(), j.at("frame").get<int>(),
+      const Recording& source =
+          recordings[FindRecordingOfVehicle(recordings, j.at("ego").get<std::int64_t>())
+                         .value_or(0)];
+      auto road = std::make_shared<Road>(source.road);
+      scene.input = PlanningInputFromRecording(source, j.at("frame").get<int>(),
                                                j.at("ego").get<std::int64_t>());
       scene.road = road;
       scene.description = rec.string() + " frame " + std::to_string(j.at("frame").get<int>()) +

@@ -23,9 +23,20 @@ namespace {
 
 constexpr int kLcSamples = 80;         // TTLC 8.0 .. 0.1 s
 constexpr int kPredictionWindow = 40;  // TTLC <= 4 s
-constexpr int kAfterCrossing = 20;     // >= 2 s of track after an LC event's crossing
-constexpr int kLkStretch = 120;        // >= 12 s without crossing
-constexpr int kLkLead = 20;            // the LK window starts 2 s into the stretch
+constexpr int kLkLead = 20;            // LK samples start 2 s into the stretch
+
+// The event rules of a recording's dataset (frames at 10 Hz); highD tracks are too short for
+// NGSIM's (../shared/docs/behavior-evaluation.md "highD recordings").
+struct EventRules {
+  int lc_before;   // track needed before an LC event's crossing
+  int lc_after;    // ... and after it
+  int lk_stretch;  // shortest stretch without crossing that makes an LK event
+  bool highd;
+};
+constexpr EventRules kNgsimRules{kLcSamples, 20, 120, false};
+// 2 s history + the whole 4 s LC-labelled window before, 1 s after; 10 s LK stretches.
+constexpr EventRules kHighDRules{60, 10, 100, true};
+constexpr int kHighDLkFuture = 40;  // highD LK samples keep 4 s of observed future
 
 ObservedState StateOf(const Road& road, const TrackPoint& p) {
   // Recordings live on a straight reference line along x (recording.h): s = x, d = y.
@@ -35,10 +46,18 @@ ObservedState StateOf(const Road& road, const TrackPoint& p) {
 bool OnMainLane(const Road& road, const TrackPoint& p) { return road.IsMain(p.lane_id); }
 
 // Split of every vehicle of a recording: sorted by Vehicle_ID, first 70 % train, next 10 %
-// validation, the rest test.
-std::map<std::int64_t, Split> SplitVehicles(const Recording& rec, const DatasetOptions& o) {
+// validation, the rest test. A highD recording is one file for both driving directions (two
+// Recordings): its vehicles are ranked together.
+std::map<std::int64_t, Split> SplitVehicles(std::span<const Recording> all, const Recording& rec,
+                                            const DatasetOptions& o) {
   std::set<std::int64_t> ids;
-  for (const Track& t : rec.tracks) ids.insert(t.vehicle_id);
+  for (const Recording& other : all) {
+    const bool same =
+        &other == &rec || (rec.format == RecordingFormat::kHighD &&
+                           other.format == RecordingFormat::kHighD && other.source == rec.source);
+    if (!same) continue;
+    for (const Track& t : other.tracks) ids.insert(t.vehicle_id);
+  }
   std::map<std::int64_t, Split> out;
   const double n = static_cast<double>(ids.size());
   std::size_t rank = 0;
@@ -196,7 +215,8 @@ BehaviorDataset BehaviorDataset::Build(std::vector<Recording> recordings,
   for (std::uint32_t r = 0; r < ds.recordings_.size(); ++r) {
     const Recording& rec = ds.recordings_[r];
     if (rec.tracks.empty()) continue;
-    const std::map<std::int64_t, Split> split = SplitVehicles(rec, options);
+    const std::map<std::int64_t, Split> split = SplitVehicles(ds.recordings_, rec, options);
+    const EventRules& rules = rec.format == RecordingFormat::kHighD ? kHighDRules : kNgsimRules;
     // Every crossing (ramps included) bounds the LK stretches; main-lane ones make LC events.
     std::vector<std::vector<LaneCrossing>> crossings(rec.tracks.size());
     for (const LaneCrossing& c : FindLaneCrossings(rec, false, options.recording)) {
@@ -219,11 +239,14 @@ BehaviorDataset BehaviorDataset::Build(std::vector<Recording> recordings,
         s.split = sp;
         ds.samples_.push_back(s);
       };
-      // LC events.
+      // LC events. lc_first[k]: the first sample of crossing k's event (none: its frame).
+      std::vector<std::int32_t> lc_first(cs.size());
       for (std::size_t k = 0; k < cs.size(); ++k) {
         const LaneCrossing& c = cs[k];
+        lc_first[k] = c.frame;
         if (!rec.road.IsMain(c.from_lane) || !rec.road.IsMain(c.to_lane)) continue;
-        if (c.frame - tr.first_frame() < kLcSamples || tr.last_frame() - c.frame < kAfterCrossing) {
+        if (c.frame - tr.first_frame() < rules.lc_before ||
+            tr.last_frame() - c.frame < rules.lc_after) {
           continue;
         }
         const auto event = static_cast<std::uint32_t>(ds.events_.size());
@@ -231,7 +254,12 @@ BehaviorDataset BehaviorDataset::Build(std::vector<Recording> recordings,
                               c.left() ? Behavior::kLeft : Behavior::kRight, c.frame, sp});
         // A frame before an earlier crossing belongs to that crossing's event, not this one.
         const std::int32_t previous = k > 0 ? cs[k - 1].frame : tr.first_frame() - 1;
-        for (std::int32_t t = std::max(c.frame - kLcSamples, previous); t < c.frame; ++t) {
+        // highD: from TTLC = min(8 s, track before the crossing - 2 s).
+        const std::int32_t earliest =
+            rules.highd ? tr.first_frame() + kHistoryFrames : tr.first_frame() - 1;
+        const std::int32_t start = std::max({c.frame - kLcSamples, previous, earliest});
+        lc_first[k] = start;
+        for (std::int32_t t = start; t < c.frame; ++t) {
           const int ttlc_frames = c.frame - t;
           const Behavior label = ttlc_frames <= kPredictionWindow
                                      ? (c.left() ? Behavior::kLeft : Behavior::kRight)
@@ -239,18 +267,27 @@ BehaviorDataset BehaviorDataset::Build(std::vector<Recording> recordings,
           add_sample(t, event, label, static_cast<float>(ttlc_frames * 0.1));
         }
       }
-      // LK events: one 8 s window per stretch without crossing.
+      // LK events: one window per stretch without crossing.
       std::int32_t stretch_begin = tr.first_frame();
       for (std::size_t k = 0; k <= cs.size(); ++k) {
         const bool ends_in_crossing = k < cs.size();
         const std::int32_t stretch_end = ends_in_crossing ? cs[k].frame : tr.last_frame() + 1;
         const std::int32_t window = stretch_begin + kLkLead;
-        const std::int32_t needed = window + kLcSamples + (ends_in_crossing ? kLcSamples : 0);
-        if (stretch_end - stretch_begin >= kLkStretch && needed <= stretch_end) {
+        // Last sample: NGSIM, the 80th, leaving 8 s to a crossing that ends the stretch; highD,
+        // at most the 80th, with 4 s of observed future, and before the samples of an LC event
+        // that ends the stretch (choice: no frame is both an LK and an LC sample).
+        std::int32_t last = window + kLcSamples - 1;
+        bool fits = last + 1 + (ends_in_crossing ? kLcSamples : 0) <= stretch_end;
+        if (rules.highd) {
+          last = std::min(last, stretch_end - kHighDLkFuture - 1);
+          if (ends_in_crossing) last = std::min(last, lc_first[k] - 1);
+          fits = last >= window;
+        }
+        if (stretch_end - stretch_begin >= rules.lk_stretch && fits) {
           const auto event = static_cast<std::uint32_t>(ds.events_.size());
-          ds.events_.push_back({r, ti, tr.vehicle_id, EventType::kLaneKeep, Behavior::kLaneKeep,
-                                window + kLcSamples - 1, sp});
-          for (std::int32_t t = window; t < window + kLcSamples; ++t) {
+          ds.events_.push_back(
+              {r, ti, tr.vehicle_id, EventType::kLaneKeep, Behavior::kLaneKeep, last, sp});
+          for (std::int32_t t = window; t <= last; ++t) {
             add_sample(t, event, Behavior::kLaneKeep, std::numeric_limits<float>::infinity());
           }
         }

@@ -19,7 +19,8 @@ double Centre(int lane) { return -(lane - 0.5) * 3.66; }
 // position is given, so crossings happen at known frames.
 class SceneBuilder {
  public:
-  SceneBuilder() {
+  explicit SceneBuilder(RecordingFormat format = RecordingFormat::kNgsim) {
+    rec_.format = format;
     SyntheticRoadSpec spec;
     spec.location = "test-site";
     spec.main_lanes = 3;
@@ -46,6 +47,10 @@ class SceneBuilder {
       t.points.push_back(p);
     }
     rec_.tracks.push_back(std::move(t));
+    return *this;
+  }
+  SceneBuilder& Source(std::string source) {
+    rec_.source = std::move(source);
     return *this;
   }
   Recording Build() {
@@ -151,6 +156,91 @@ TEST(BehaviorDatasetTest, SplitsByVehicleSoNoVehicleIsInTwoSets) {
     EXPECT_EQ(set.size(), 1u) << id;
     const Split expected = id <= 7 ? Split::kTrain : id == 8 ? Split::kValidation : Split::kTest;
     EXPECT_EQ(*set.begin(), expected) << id;
+  }
+}
+
+// ---- highD rules (../shared/docs/behavior-evaluation.md "highD recordings") -------------------
+
+TEST(BehaviorDatasetHighDTest, AnLcEventNeedsSixSecondsBeforeAndOneAfter) {
+  SceneBuilder b(RecordingFormat::kHighD);
+  // The crossing detector itself needs the new lane held 1 s past a 0.3 m margin (0.3 s at this
+  // lateral speed), so every crossing it finds has >= 1.3 s after it.
+  b.Vehicle(1, 1, 85, 0, ChangeLeftAt(71));      // 7 s before, 1.4 s after: an event
+  b.Vehicle(2, 1, 85, 200, ChangeLeftAt(60));    // 5.9 s before: none
+  b.Vehicle(3, 1, 79, 400, ChangeLeftAt(71));    // 0.8 s after: none
+  b.Vehicle(4, 1, 150, 600, ChangeLeftAt(120));  // 11.9 s before: TTLC from 8 s
+  const BehaviorDataset ds = BehaviorDataset::Build({b.Build()}, {});
+  std::map<std::int64_t, const BehaviorEvent*> lc;
+  for (const BehaviorEvent& e : ds.events()) {
+    if (e.type == EventType::kLaneChange) lc[e.vehicle_id] = &e;
+  }
+  ASSERT_EQ(lc.size(), 2u);
+  ASSERT_TRUE(lc.count(1));
+  ASSERT_TRUE(lc.count(4));
+  // Vehicle 1: from TTLC = 7.0 - 2.0 = 5.0 s (frame 21, the first with 2 s of history before
+  // it) down to 0.1 s.
+  const auto one = SamplesOfEvent(ds, static_cast<std::size_t>(lc[1] - ds.events().data()));
+  ASSERT_EQ(one.size(), 50u);
+  EXPECT_EQ(one.front()->frame, 21);
+  EXPECT_NEAR(one.front()->ttlc, 5.0f, 1e-5);
+  EXPECT_EQ(one.back()->frame, 70);
+  const auto four = SamplesOfEvent(ds, static_cast<std::size_t>(lc[4] - ds.events().data()));
+  ASSERT_EQ(four.size(), 80u);
+  EXPECT_NEAR(four.front()->ttlc, 8.0f, 1e-5);
+}
+
+TEST(BehaviorDatasetHighDTest, LaneKeepSamplesKeepFourSecondsOfFutureAndAtMostEighty) {
+  SceneBuilder b(RecordingFormat::kHighD);
+  b.Vehicle(1, 1, 120, 0, Keep(2));    // 12 s: frames 21 .. 120 - 40 = 80
+  b.Vehicle(2, 1, 99, 200, Keep(2));   // 9.9 s: too short
+  b.Vehicle(3, 1, 300, 400, Keep(2));  // 30 s: the first 80, frames 21 .. 100
+  const BehaviorDataset ds = BehaviorDataset::Build({b.Build()}, {});
+  std::map<std::int64_t, std::vector<const BehaviorSample*>> by_vehicle;
+  for (std::size_t e = 0; e < ds.events().size(); ++e) {
+    ASSERT_EQ(ds.events()[e].type, EventType::kLaneKeep);
+    by_vehicle[ds.events()[e].vehicle_id] = SamplesOfEvent(ds, e);
+  }
+  ASSERT_EQ(by_vehicle.size(), 2u);
+  ASSERT_EQ(by_vehicle[1].size(), 60u);
+  EXPECT_EQ(by_vehicle[1].front()->frame, 21);
+  EXPECT_EQ(by_vehicle[1].back()->frame, 80);  // frames 81..120 observed, no crossing
+  ASSERT_EQ(by_vehicle[3].size(), 80u);
+  EXPECT_EQ(by_vehicle[3].back()->frame, 100);
+}
+
+TEST(BehaviorDatasetHighDTest, NoFrameIsBothAnLkAndAnLcSample) {
+  SceneBuilder b(RecordingFormat::kHighD);
+  // 18 s of lane 2, then a change at frame 181: the LC event takes frames 101..180; the LK
+  // stretch 1..180 ends before them, at frame 100 (not 180 - 41 = 139).
+  b.Vehicle(1, 1, 200, 0, ChangeLeftAt(181));
+  const BehaviorDataset ds = BehaviorDataset::Build({b.Build()}, {});
+  std::set<std::int32_t> lc_frames, lk_frames;
+  for (const BehaviorSample& s : ds.samples()) {
+    (ds.events()[s.event].type == EventType::kLaneChange ? lc_frames : lk_frames).insert(s.frame);
+  }
+  ASSERT_EQ(lc_frames.size(), 80u);
+  EXPECT_EQ(*lc_frames.begin(), 101);
+  ASSERT_EQ(lk_frames.size(), 80u);
+  EXPECT_EQ(*lk_frames.begin(), 21);
+  EXPECT_EQ(*lk_frames.rbegin(), 100);
+}
+
+TEST(BehaviorDatasetHighDTest, BothDirectionsOfAFileAreSplitTogether) {
+  // Ten vehicles, five per direction, ids interleaved: ranked over the file, ids 1-7 train, 8
+  // validation, 9-10 test, whichever direction they drive in.
+  SceneBuilder upper(RecordingFormat::kHighD), lower(RecordingFormat::kHighD);
+  upper.Source("07_tracks.csv");
+  lower.Source("07_tracks.csv");
+  for (int id = 1; id <= 10; ++id) {
+    (id % 2 == 0 ? upper : lower).Vehicle(id, 1, 200, 30.0 * id, Keep(2));
+  }
+  const BehaviorDataset ds = BehaviorDataset::Build({upper.Build(), lower.Build()}, {});
+  std::map<std::int64_t, Split> split;
+  for (const BehaviorEvent& e : ds.events()) split[e.vehicle_id] = e.split;
+  ASSERT_EQ(split.size(), 10u);
+  for (const auto& [id, sp] : split) {
+    const Split expected = id <= 7 ? Split::kTrain : id == 8 ? Split::kValidation : Split::kTest;
+    EXPECT_EQ(sp, expected) << id;
   }
 }
 

@@ -11,7 +11,13 @@
 //           events have TTLC = infinity.
 //  Samples  left out when the target's 2 s history is cut or the target is on a ramp lane.
 //  Split    per recording, vehicles sorted by Vehicle_ID: first 70 % train, next 10 % validation,
-//           last 20 % test; events and samples follow their target vehicle.
+//           last 20 % test; events and samples follow their target vehicle. A highD file is one
+//           recording for the split (both of its driving directions ranked together).
+//  highD    (Recording::format; tracks are seen for only ~10-20 s) LC: >= 6 s of track before the
+//           crossing and >= 1 s after; samples from TTLC = min(8 s, track before - 2 s) to 0.1 s.
+//           LK: a stretch of >= 10 s; samples from 2 s into it, at most 80, each with 4 s of
+//           observed future without a crossing, and (choice) ending before the first sample of
+//           an LC event that ends the stretch, so that no frame is both an LK and an LC sample.
 
 #include <array>
 #include <cstdint>
