@@ -37,6 +37,9 @@ constexpr EventRules kNgsimRules{kLcSamples, 20, 120, false};
 // 2 s history + the whole 4 s LC-labelled window before, 1 s after; 10 s LK stretches.
 constexpr EventRules kHighDRules{60, 10, 100, true};
 constexpr int kHighDLkFuture = 40;  // highD LK samples keep 4 s of observed future
+// Which samples the rules above select, for the cache key. Models store kDatasetProtocolVersion
+// (the features a sample has); a change of selection alone leaves trained models valid.
+constexpr int kSampleRulesRevision = 2;  // 2: the highD rules
 
 ObservedState StateOf(const Road& road, const TrackPoint& p) {
   // Recordings live on a straight reference line along x (recording.h): s = x, d = y.
@@ -267,6 +270,15 @@ BehaviorDataset BehaviorDataset::Build(std::vector<Recording> recordings,
           add_sample(t, event, label, static_cast<float>(ttlc_frames * 0.1));
         }
       }
+      // highD: frames where the centre passes a dividing line at all (held or not). The
+      // crossings above need the new lane held 1 s, which a change in a track's last second never
+      // is; an LK sample must still not see one in its 4 s of future.
+      std::vector<std::int32_t> passages;
+      if (rules.highd) {
+        for (std::size_t p = 1; p < tr.points.size(); ++p) {
+          if (tr.points[p].lane_id != tr.points[p - 1].lane_id) passages.push_back(tr.points[p].frame);
+        }
+      }
       // LK events: one window per stretch without crossing.
       std::int32_t stretch_begin = tr.first_frame();
       for (std::size_t k = 0; k <= cs.size(); ++k) {
@@ -281,6 +293,8 @@ BehaviorDataset BehaviorDataset::Build(std::vector<Recording> recordings,
         if (rules.highd) {
           last = std::min(last, stretch_end - kHighDLkFuture - 1);
           if (ends_in_crossing) last = std::min(last, lc_first[k] - 1);
+          const auto next = std::upper_bound(passages.begin(), passages.end(), window);
+          if (next != passages.end()) last = std::min(last, *next - kHighDLkFuture - 1);
           fits = last >= window;
         }
         if (stretch_end - stretch_begin >= rules.lk_stretch && fits) {
@@ -466,7 +480,7 @@ BehaviorDataset BehaviorDataset::Load(const std::string& path, const std::string
 
 std::string DatasetCacheKey(std::span<const std::string> files, const DatasetOptions& options) {
   std::ostringstream key;
-  key << "protocol=" << kDatasetProtocolVersion;
+  key << "protocol=" << kDatasetProtocolVersion << ";rules=" << kSampleRulesRevision;
   for (const std::string& f : files) {
     std::ifstream in(f, std::ios::binary);
     if (!in) throw FileError(f, 0, "cannot open");

@@ -194,13 +194,18 @@ TEST(BehaviorDatasetHighDTest, LaneKeepSamplesKeepFourSecondsOfFutureAndAtMostEi
   b.Vehicle(1, 1, 120, 0, Keep(2));    // 12 s: frames 21 .. 120 - 40 = 80
   b.Vehicle(2, 1, 99, 200, Keep(2));   // 9.9 s: too short
   b.Vehicle(3, 1, 300, 400, Keep(2));  // 30 s: the first 80, frames 21 .. 100
+  // 12 s, entering lane 1 at frame 116, 0.5 s before its track ends: too late for a held
+  // crossing, but no LK sample may see it in its 4 s of future: frames 21 .. 116 - 41 = 75.
+  b.Vehicle(4, 1, 120, 600, ChangeLeftAt(116));
   const BehaviorDataset ds = BehaviorDataset::Build({b.Build()}, {});
   std::map<std::int64_t, std::vector<const BehaviorSample*>> by_vehicle;
   for (std::size_t e = 0; e < ds.events().size(); ++e) {
     ASSERT_EQ(ds.events()[e].type, EventType::kLaneKeep);
     by_vehicle[ds.events()[e].vehicle_id] = SamplesOfEvent(ds, e);
   }
-  ASSERT_EQ(by_vehicle.size(), 2u);
+  ASSERT_EQ(by_vehicle.size(), 3u);
+  ASSERT_EQ(by_vehicle[4].size(), 55u);
+  EXPECT_EQ(by_vehicle[4].back()->frame, 75);
   ASSERT_EQ(by_vehicle[1].size(), 60u);
   EXPECT_EQ(by_vehicle[1].front()->frame, 21);
   EXPECT_EQ(by_vehicle[1].back()->frame, 80);  // frames 81..120 observed, no crossing

@@ -16,7 +16,8 @@
 //  highD    (Recording::format; tracks are seen for only ~10-20 s) LC: >= 6 s of track before the
 //           crossing and >= 1 s after; samples from TTLC = min(8 s, track before - 2 s) to 0.1 s.
 //           LK: a stretch of >= 10 s; samples from 2 s into it, at most 80, each with 4 s of
-//           observed future without a crossing, and (choice) ending before the first sample of
+//           observed future in which the centre passes no dividing line (not even one that is
+//           not held long enough to be a crossing above), and (choice) ending before the first sample of
 //           an LC event that ends the stretch, so that no frame is both an LK and an LC sample.
 
 #include <array>
