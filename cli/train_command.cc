@@ -7,8 +7,11 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
+#include <set>
 #include <stdexcept>
 #include <string_view>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
@@ -51,6 +54,9 @@ int RunTrain(const ParsedArgs& args) {
     throw UsageError("--no-niu-relu is for --model vbin (the NIU is VBIN's)");
   }
   options.checkpoint = args.Has("--checkpoint") ? args.Get("--checkpoint") : "";
+  options.init_model = args.Has("--init") ? args.Get("--init") : "";
+  options.weight_decay = args.GetDouble("--weight-decay");
+  if (!(options.weight_decay >= 0)) throw UsageError("--weight-decay: must be non-negative");
   const std::string out = args.Get("--out");
   options.curves_csv = args.Has("--curves") ? args.Get("--curves") : out + ".curves.csv";
   const std::vector<std::string> data = args.GetAll("--data");
@@ -79,6 +85,10 @@ int RunTrain(const ParsedArgs& args) {
   std::map<std::string, std::string> meta;
   meta["training_data"] = Sha256Hex(DatasetCacheKey(data, dataset_options));
   meta["training_files"] = Join(data);
+  const TrainingDataProvenance provenance = DescribeTrainingData(ds);
+  meta["trained_on"] = provenance.trained_on;
+  meta["terms"] = provenance.terms;
+  if (!options.init_model.empty()) meta["init_model"] = options.init_model;
   // What reproduces this file: every option that shaped it.
   std::string command = "mpdm train --model " + options.kind + " --data " + Join(data);
   command += " --epochs " + std::to_string(options.max_epochs);
@@ -91,6 +101,8 @@ int RunTrain(const ParsedArgs& args) {
     command += std::string(" --virtual-neighbors ") + ToString(options.virtual_neighbors);
   }
   if (!options.config.niu_output_relu) command += " --no-niu-relu";
+  if (!options.init_model.empty()) command += " --init " + options.init_model;
+  if (options.weight_decay > 0) command += " --weight-decay " + args.Get("--weight-decay");
   meta["command"] = command + " --out " + out;
   meta["best_epoch"] = std::to_string(r.best_epoch);
   meta["train_samples"] = std::to_string(r.train_samples);
@@ -411,6 +423,13 @@ void RegisterTrainCommands(Registry& registry) {
                     .default_value = "shifted_target"},
                    {.name = "--no-niu-relu",
                     .help = "vbin: no ReLU after the NIU's last layer (ablation)"},
+                   {.name = "--weight-decay",
+                    .value_name = "X",
+                    .help = "AdamW decoupled weight decay",
+                    .default_value = "0"},
+                   {.name = "--init",
+                    .value_name = "FILE.safetensors",
+                    .help = "fine-tune: start from this model's weights and normalisation"},
                    {.name = "--checkpoint",
                     .value_name = "FILE",
                     .help = "checkpoint to write and resume from"},

@@ -5,8 +5,12 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <map>
 #include <numeric>
 #include <random>
+#include <set>
+#include <set>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -126,6 +130,34 @@ BehaviorModel LoadBehaviorModel(const std::string& path) {
   return model;
 }
 
+TrainingDataProvenance DescribeTrainingData(const BehaviorDataset& dataset) {
+  std::map<std::string, std::set<std::string>> files;  // kind -> file names
+  bool highd = false;
+  for (const Recording& r : dataset.recordings()) {
+    const std::string name = std::filesystem::path(r.source).filename().string();
+    if (r.format == RecordingFormat::kHighD) {
+      highd = true;
+      files["highD (real)"].insert(name);
+    } else if (r.location.ends_with("-sim")) {
+      files["generated traffic"].insert(name);
+    } else {
+      files["NGSIM (real, " + r.location + ")"].insert(name);
+    }
+  }
+  TrainingDataProvenance out;
+  for (const auto& [kind, names] : files) {
+    if (!out.trained_on.empty()) out.trained_on += "; ";
+    out.trained_on += kind + ":";
+    for (const std::string& n : names) out.trained_on += " " + n;
+  }
+  out.trained_on += " (training split)";
+  out.terms = highd
+                  ? "trained on highD data (Krajewski et al., ITSC 2018): non-commercial research "
+                    "use only; this model inherits those terms"
+                  : "no third-party data terms beyond those of its training files";
+  return out;
+}
+
 TrainResult TrainBehaviorModel(const BehaviorDataset& ds, const TrainOptions& options,
                                const TrainProgress& progress) {
   MPDM_CHECK_ARGUMENT(options.batch_size >= 2, "batch_size", "must be at least 2");
@@ -147,9 +179,25 @@ TrainResult TrainBehaviorModel(const BehaviorDataset& ds, const TrainOptions& op
       options.normalize ? ds.ComputeNormalization() : FeatureNormalization::Identity();
   model.normalization.virtual_neighbors = options.virtual_neighbors;
   model.net = MakeBehaviorNet<float>(options.kind, options.config, options.seed);
+  if (!options.init_model.empty()) {
+    BehaviorModel init = LoadBehaviorModel(options.init_model);
+    if (init.net->kind() != options.kind) {
+      throw FileError(options.init_model, 0,
+                      "holds a " + init.net->kind() + " model, not " + options.kind);
+    }
+    // The weights were fitted to the features as that model normalised them.
+    model.net = std::move(init.net);
+    model.net->set_training(true);
+    model.normalization = init.normalization;
+    model.normalization.virtual_neighbors = options.virtual_neighbors;
+  }
   std::vector<std::unique_ptr<BehaviorNet<float>>> replicas;
   for (int r = 1; r < options.threads; ++r) replicas.push_back(model.net->Clone());
-  nn::Adam<float> adam(model.net->parameters(), {.lr = options.learning_rate});
+  MPDM_CHECK_ARGUMENT(options.weight_decay >= 0 && std::isfinite(options.weight_decay),
+                      "weight_decay", "must be non-negative and finite");
+  nn::Adam<float> adam(model.net->parameters(), {.lr = options.learning_rate,
+                                                 .weight_decay = options.weight_decay,
+                                                 .decoupled_weight_decay = true});
 
   // Inverse class frequency, normalised to mean 1 over the training samples.
   std::array<double, kBehaviors> class_weight{1, 1, 1};

@@ -18,6 +18,7 @@ namespace mpdm {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 std::string TempPath(const std::string& name) {
   return ::testing::TempDir() + "training_test_" + std::to_string(::getpid()) + "_" + name;
@@ -107,6 +108,69 @@ TEST(TrainingTest, TheFeaturePipelineIsTheModelsAndSurvivesItsFile) {
   EXPECT_EQ(loaded.metadata.at("command"), "test");
   EXPECT_EQ(Probabilities(loaded, ds, Split::kTest), Probabilities(raw.model, ds, Split::kTest));
   std::remove(path.c_str());
+}
+
+TEST(TrainingTest, FineTuningStartsFromTheGivenModel) {
+  const BehaviorDataset& ds = GeneratedDataset();
+  TrainOptions o = Quick("vlstm", 1, 8);
+  o.normalize = false;  // the base's statistics must be kept, not recomputed
+  const TrainResult base = TrainBehaviorModel(ds, o);
+  const std::string path = TempPath("base.safetensors");
+  SaveBehaviorModel(path, base.model);
+
+  // Zero epochs of change would be the base itself: with a learning rate of 0 the fine-tuned
+  // model predicts what the base does (up to the refitted temperature), and a fresh start does not.
+  TrainOptions tune = Quick("vlstm", 1, 8);
+  tune.init_model = path;
+  tune.learning_rate = 0.0;
+  const TrainResult tuned = TrainBehaviorModel(ds, tune);
+  EXPECT_EQ(tuned.model.normalization, base.model.normalization);
+  tuned.model.net->set_training(false);
+  BehaviorModel same = LoadBehaviorModel(path);
+  same.temperature = tuned.model.temperature;
+  EXPECT_EQ(Probabilities(tuned.model, ds, Split::kTest), Probabilities(same, ds, Split::kTest));
+  tune.init_model.clear();
+  tune.seed = 7;
+  EXPECT_NE(Probabilities(TrainBehaviorModel(ds, tune).model, ds, Split::kTest),
+            Probabilities(same, ds, Split::kTest));
+
+  tune.init_model = path;
+  tune.kind = "vbin";
+  try {
+    TrainBehaviorModel(ds, tune);
+    FAIL() << "expected FileError";
+  } catch (const FileError& e) {
+    EXPECT_EQ(e.file(), path);
+    EXPECT_THAT(e.reason(), HasSubstr("holds a vlstm model, not vbin"));
+  }
+  std::remove(path.c_str());
+}
+
+TEST(TrainingTest, ProvenanceNamesTheDataAndHighDsTerms) {
+  const auto recording = [](RecordingFormat format, const std::string& source,
+                            const std::string& location) {
+    Recording r;
+    r.format = format;
+    r.source = source;
+    r.location = location;
+    return r;
+  };
+  std::vector<Recording> recs;
+  recs.push_back(recording(RecordingFormat::kHighD, "/data/highd/26_tracks.csv.gz", "highd-1"));
+  recs.push_back(recording(RecordingFormat::kHighD, "/data/highd/26_tracks.csv.gz", "highd-1"));
+  recs.push_back(recording(RecordingFormat::kHighD, "/data/highd/01_tracks.csv.gz", "highd-2"));
+  recs.push_back(recording(RecordingFormat::kNgsim, "out/us101-free-seed1.csv", "us-101-sim"));
+  const TrainingDataProvenance p = DescribeTrainingData(BehaviorDataset::Build(recs, {}));
+  EXPECT_EQ(p.trained_on,
+            "generated traffic: us101-free-seed1.csv; highD (real): 01_tracks.csv.gz "
+            "26_tracks.csv.gz (training split)");
+  EXPECT_THAT(p.terms, HasSubstr("non-commercial research use only"));
+
+  recs.resize(0);
+  recs.push_back(recording(RecordingFormat::kNgsim, "us101_a.csv", "us-101"));
+  const TrainingDataProvenance n = DescribeTrainingData(BehaviorDataset::Build(recs, {}));
+  EXPECT_EQ(n.trained_on, "NGSIM (real, us-101): us101_a.csv (training split)");
+  EXPECT_THAT(n.terms, Not(HasSubstr("highD")));
 }
 
 // Rewrites the "normalization" metadata of a model file through `edit`.

@@ -33,6 +33,17 @@ void SaveBehaviorModel(const std::string& path, const BehaviorModel& model,
 // version other than kDatasetProtocolVersion, or a digest mismatch (a corrupt file).
 BehaviorModel LoadBehaviorModel(const std::string& path);
 
+// What a model trained on a dataset was trained on, and under which terms, for its file's
+// metadata ("trained_on", "terms"): highD's licence (non-commercial research) follows every model
+// fitted to it. trained_on lists the files by kind: "highD (real): 01_tracks.csv.gz ...; NGSIM
+// (real, us-101): ...; generated traffic: ..." (generated = an NGSIM-format file whose location
+// ends in "-sim", as traffic/ writes them).
+struct TrainingDataProvenance {
+  std::string trained_on;
+  std::string terms;
+};
+TrainingDataProvenance DescribeTrainingData(const BehaviorDataset& dataset);
+
 struct TrainOptions {
   std::string kind = "vbin";
   BehaviorNetConfig config;
@@ -40,6 +51,9 @@ struct TrainOptions {
   int batch_size = 128;
   double learning_rate = 1e-3;
   double clip_norm = 5.0;
+  // AdamW's decoupled weight decay (0: plain Adam). A regulariser for small real data sets,
+  // where VBIN's 400k weights memorise the few hundred lane changes of the training vehicles.
+  double weight_decay = 0.0;
   int patience = 4;            // epochs without a better validation NLL before stopping
   int sample_stride = 1;       // use every k-th training sample of an event (consecutive frames
                                // are nearly identical; stride trades little accuracy for speed)
@@ -49,6 +63,9 @@ struct TrainOptions {
   std::uint64_t seed = 1;
   int threads = 2;         // replicas, each on half of every batch
   std::string checkpoint;  // file written after every epoch ("" none); resumed from if present
+  // Fine-tuning: start from this model file's weights and feature normalisation instead of a
+  // fresh initialisation ("" none). Its kind must be `kind`; its sizes replace `config`.
+  std::string init_model;
   std::string curves_csv;  // learning curves ("" none)
 };
 
