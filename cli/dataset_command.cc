@@ -1,4 +1,5 @@
 // `mpdm dataset stats`: what the behaviour dataset of some recordings holds, in the paper's terms.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -10,6 +11,8 @@
 
 namespace mpdm::cli {
 namespace {
+
+constexpr double kDriftingLateralSpeed = 0.3;  // m/s
 
 nlohmann::json Stats(const BehaviorDataset& ds) {
   std::array<std::array<int, 3>, 3> events{};  // [split][LCL, LCR, LK]
@@ -31,6 +34,24 @@ nlohmann::json Stats(const BehaviorDataset& ds) {
       virtual_slots += n < 0 ? 1 : 0;
     }
   }
+  // How much lane keepers move sideways at the prediction frame (LK-event samples): the input a
+  // model must not mistake for a lane change, and where datasets differ most (NGSIM's tracking
+  // noise against highD's).
+  double lk = 0, v_lat_sq = 0, d_centre_sq = 0, drifting = 0;
+  for (const BehaviorSample& s : ds.samples()) {
+    if (ds.events()[s.event].type != EventType::kLaneKeep) continue;
+    const ObservedState& last =
+        ds.History(s.recording, static_cast<std::int32_t>(s.track), s.frame).last();
+    lk += 1;
+    v_lat_sq += last.v_lat * last.v_lat;
+    d_centre_sq += last.d_centre * last.d_centre;
+    drifting += std::abs(last.v_lat) > kDriftingLateralSpeed ? 1 : 0;
+  }
+  const nlohmann::json lane_keepers = {
+      {"samples", lk},
+      {"rms_lateral_speed_mps", lk > 0 ? std::sqrt(v_lat_sq / lk) : 0.0},
+      {"rms_offset_from_lane_centre_m", lk > 0 ? std::sqrt(d_centre_sq / lk) : 0.0},
+      {"share_faster_than_0_3_mps", lk > 0 ? drifting / lk : 0.0}};
   nlohmann::json splits = nlohmann::json::object();
   int total_events = 0, lc_events = 0;
   for (const Split sp : {Split::kTrain, Split::kValidation, Split::kTest}) {
@@ -62,6 +83,7 @@ nlohmann::json Stats(const BehaviorDataset& ds) {
           {"samples", ds.samples().size()},
           {"splits", splits},
           {"ttlc_histogram", hist},
+          {"lane_keepers", lane_keepers},
           {"virtual_neighbor_share",
            slots > 0 ? static_cast<double>(virtual_slots) / static_cast<double>(slots) : 0.0},
           {"protocol_version", kDatasetProtocolVersion},
@@ -95,6 +117,12 @@ void Print(const nlohmann::json& j) {
   }
   std::printf("\nvirtual neighbours: %.1f %% of the 8 slots\n",
               100.0 * j["virtual_neighbor_share"].get<double>());
+  const auto& k = j["lane_keepers"];
+  std::printf(
+      "lane keepers (LK-event samples, last frame): RMS lateral speed %.3f m/s, RMS offset from "
+      "the lane centre %.3f m, %.1f %% faster than 0.3 m/s sideways\n",
+      k["rms_lateral_speed_mps"].get<double>(), k["rms_offset_from_lane_centre_m"].get<double>(),
+      100.0 * k["share_faster_than_0_3_mps"].get<double>());
 }
 
 int RunStats(const ParsedArgs& args) {
