@@ -40,7 +40,7 @@ variant vlstm-seed2 vlstm 2
 variant vlstm-class-weights vlstm 1 --class-weights
 variant vlstm-no-normalization vlstm 1 --no-normalization
 
-models=(models/vbin.safetensors "$out"/vbin-*.safetensors models/vlstm.safetensors
+models=(models/generated/vbin.safetensors "$out"/vbin-*.safetensors models/generated/vlstm.safetensors
         "$out"/vlstm-*.safetensors)
 real=()
 for f in "${MPDM_DATA_DIR:-../shared/data}"/ngsim/us101_*_subset370veh.csv; do
@@ -54,10 +54,10 @@ compare() {  # NAME DATA_ARGS... -- MODEL... [--no-temperature]
 }
 compare generated "${held_out[@]}" "${models[@]}"
 # The fitted temperature as an ablation of its own: the bundled models' raw softmax.
-compare generated-raw "${held_out[@]}" models/vbin.safetensors models/vlstm.safetensors \
+compare generated-raw "${held_out[@]}" models/generated/vbin.safetensors models/generated/vlstm.safetensors \
   --no-temperature
 if [ ${#real[@]} -gt 0 ]; then
   compare us101 "${real[@]}" "${models[@]}"
-  compare us101-raw "${real[@]}" models/vbin.safetensors models/vlstm.safetensors --no-temperature
+  compare us101-raw "${real[@]}" models/generated/vbin.safetensors models/generated/vlstm.safetensors --no-temperature
 fi
 echo "wrote $out/{generated,generated-raw,us101,us101-raw}.{md,json}" >&2

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Trains the bundled behaviour models (models/*.safetensors) from scratch: generates calibrated
+# Trains the generated-traffic behaviour models (models/generated/*.safetensors) from scratch: generates calibrated
 # traffic (six scenarios, 15 minutes each, training seeds 1-2) plus a held-out test set (seed 101),
 # then trains VBIN, VLSTM and the paper's baselines SLSTM, CLSTM and SIMP with the same data and
 # budget (EPOCHS, STRIDE, seed 1) and compares all five on the held-out set and the real US-101
@@ -10,7 +10,7 @@ set -euo pipefail
 build=${1:-build}
 mpdm="$build/bin/mpdm"
 out=out/train
-mkdir -p "$out" models
+mkdir -p "$out" models/generated
 train=()
 for scenario in us101-free us101-dense us101-congested i80-free i80-dense i80-congested; do
   for seed in 1 2; do
@@ -23,7 +23,7 @@ for scenario in us101-free us101-dense us101-congested i80-free i80-dense i80-co
 done
 for model in ${MODELS:-vbin vlstm slstm clstm simp}; do
   "$mpdm" train --model "$model" "${train[@]}" --epochs "${EPOCHS:-8}" --stride "${STRIDE:-10}" \
-    --seed 1 --out "models/$model.safetensors" --curves "$out/$model.curves.csv"
+    --seed 1 --out "models/generated/$model.safetensors" --curves "$out/$model.curves.csv"
 done
 held_out=()
 for scenario in us101-free us101-dense us101-congested i80-free i80-dense i80-congested; do
@@ -31,7 +31,7 @@ for scenario in us101-free us101-dense us101-congested i80-free i80-dense i80-co
 done
 bundled=()
 for model in vbin vlstm slstm clstm simp; do
-  [ -f "models/$model.safetensors" ] && bundled+=("models/$model.safetensors")
+  [ -f "models/generated/$model.safetensors" ] && bundled+=("models/generated/$model.safetensors")
 done
 "$mpdm" eval --compare "${bundled[@]}" --split all "${held_out[@]}" \
   --out-md "$out/compare_generated.md" > "$out/compare_generated.txt"
