@@ -268,7 +268,7 @@ int RunRecorded(const ParsedArgs& args) {
       scene.SetBehaviors(predicted);
       scene.frame.info = InfoLines(
           t, e.state.speed, desired, decision,
-          {"replay    NGSIM " + rec.location + " at " +
+          {"replay    " + std::string(ToString(rec.format)) + " " + rec.location + " at " +
                std::to_string(static_cast<int>(SecondsAt(rec, frame))) +
                " s; others follow the recording (NOT reactive)",
            "arrows    " + predictor->name() + " P(LK/LCL/LCR); yellow tags: what they did"});

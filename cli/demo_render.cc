@@ -501,9 +501,9 @@ void PrintSummary(const EpisodeMetrics& m) {
   }
   std::printf(
       "planning        %8.2f ms mean, %.2f ms p99, %.2f ms max (%d cycles, %d deadline "
-      "hits, %d fallbacks)\n",
+      "hits, %d fallbacks, %d without a safe policy)\n",
       m.planning_ms_mean, Percentile(m.planning_ms, 0.99), m.planning_ms_max, m.cycles,
-      m.deadline_hits, m.fallbacks);
+      m.deadline_hits, m.fallbacks, m.no_safe_policy);
   std::printf("collisions      %8d (%d at fault)\n", m.collisions, m.at_fault_collisions);
 }
 

@@ -20,18 +20,25 @@ void PrintDecision(const Decision& d, const std::string& scene, const std::strin
   std::printf("decision   %s -> lane %d%s\n", ToString(d.policy).c_str(), d.target_lane,
               d.fallback ? "  [FALLBACK]" : "");
   if (d.fallback) std::printf("           %s\n", d.fallback_reason.c_str());
+  if (d.no_safe_policy) {
+    std::printf(
+        "           no safe policy: every candidate may cause a collision; the least-bad "
+        "one is taken\n");
+  }
   std::printf("cycle      %.2f ms (prediction %.2f ms), %d scenarios, %d rollouts%s\n",
               1e3 * d.planning_seconds, 1e3 * d.prediction_seconds, d.scenarios_sampled, d.rollouts,
               d.deadline_hit ? ", deadline hit" : "");
-  std::printf("\n%-15s %5s %4s %8s %8s %8s %8s  %7s %7s %7s %7s %7s  %6s %6s\n", "policy", "lane",
-              "scn", "score", "expected", "worst", "CVaR", "effic", "safety", "comfort", "navig",
-              "consist", "P(col)", "minTTC");
+  std::printf("\n%-15s %5s %4s %8s %8s %8s %8s  %7s %7s %7s %7s %7s  %6s %8s %6s\n", "policy",
+              "lane", "scn", "score", "expected", "worst", "CVaR", "effic", "safety", "comfort",
+              "navig", "consist", "P(col)", "P(fault)", "minTTC");
   for (const PolicyEvaluation& e : d.evaluations) {
     std::printf(
-        "%-15s %5d %4d %8.3f %8.3f %8.3f %8.3f  %7.3f %7.3f %7.3f %7.3f %7.3f  %6.3f %6.1f%s\n",
+        "%-15s %5d %4d %8.3f %8.3f %8.3f %8.3f  %7.3f %7.3f %7.3f %7.3f %7.3f  %6.3f %8.3f "
+        "%6.1f%s\n",
         ToString(e.policy).c_str(), e.target_lane, e.scenarios, e.score, e.expected, e.worst,
         e.cvar, e.terms.efficiency, e.terms.safety, e.terms.comfort, e.terms.navigation,
-        e.terms.consistency, e.collision_probability, std::isfinite(e.min_ttc) ? e.min_ttc : 99.9,
+        e.terms.consistency, e.collision_probability, e.at_fault_collision_probability,
+        std::isfinite(e.min_ttc) ? e.min_ttc : 99.9,
         e.policy == d.policy && !d.fallback ? "  <- chosen" : (e.safe ? "" : "  unsafe"));
   }
   if (!d.predictions.empty()) {

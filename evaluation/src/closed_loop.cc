@@ -37,14 +37,6 @@ HumanDriverParams RuleEgoParams(double desired_speed) {
 
 }  // namespace
 
-bool EgoAtFault(const World& world, std::size_t ego, std::size_t other) {
-  const RoadPose& e = world.vehicle(ego).pose;
-  const RoadPose& o = world.vehicle(other).pose;
-  if (o.s > e.s) return true;
-  const double towards = (o.d - e.d) * e.v_lat;
-  return towards > 0 && std::abs(e.v_lat) > 0.2;
-}
-
 void Validate(const ClosedLoopOptions& o) {
   CheckArgument(o.ego == "mpdm" || o.ego == "rule", "ClosedLoopOptions::ego",
                 "must be mpdm or rule, got '" + o.ego + "'");
@@ -139,6 +131,7 @@ Control PlannerEgoDriver::Act(const World& world, std::size_t self, double t) {
     }
     st.stats->planning_ms.push_back(1e3 * d.planning_seconds);
     st.stats->fallbacks += d.fallback ? 1 : 0;
+    st.stats->no_safe_policy += d.no_safe_policy ? 1 : 0;
     st.stats->deadline_hits += d.deadline_hit ? 1 : 0;
     const bool same = st.decision && st.decision->policy == d.policy &&
                       st.decision->fallback == d.fallback && st.executing;
@@ -233,7 +226,7 @@ bool EgoMetricsRecorder::Observe(
     if (a != ego_id_ && b != ego_id_) continue;
     ++m_.collisions;
     const int other = w.IndexOf(a == ego_id_ ? b : a);
-    if (other >= 0 && EgoAtFault(w, ego, static_cast<std::size_t>(other))) {
+    if (other >= 0 && AtFault(w, ego, static_cast<std::size_t>(other))) {
       ++m_.at_fault_collisions;
     }
   }
@@ -257,6 +250,7 @@ void AddPlanningStats(const PlanningStats& stats, EpisodeMetrics& m) {
   m.planning_ms = stats.planning_ms;
   m.cycles = static_cast<int>(stats.planning_ms.size());
   m.fallbacks = stats.fallbacks;
+  m.no_safe_policy = stats.no_safe_policy;
   m.deadline_hits = stats.deadline_hits;
   m.planning_ms_mean = 0;
   m.planning_ms_max = 0;
@@ -335,6 +329,7 @@ ClosedLoopSummary Summarize(const std::vector<EpisodeMetrics>& episodes) {
     other_brakes += e.others_hard_brakes;
     changes += e.lane_changes;
     s.fallbacks += e.fallbacks;
+    s.no_safe_policy += e.no_safe_policy;
     s.deadline_hits += e.deadline_hits;
     s.cycles += e.cycles;
     planning.insert(planning.end(), e.planning_ms.begin(), e.planning_ms.end());
@@ -389,6 +384,7 @@ nlohmann::json ToJson(const EpisodeMetrics& m) {
           {"rms_jerk", m.rms_jerk},
           {"cycles", m.cycles},
           {"fallbacks", m.fallbacks},
+          {"no_safe_policy_cycles", m.no_safe_policy},
           {"deadline_hits", m.deadline_hits},
           {"planning_ms_mean", m.planning_ms_mean},
           {"planning_ms_max", m.planning_ms_max},
@@ -415,6 +411,8 @@ EpisodeMetrics EpisodeMetricsFromJson(const nlohmann::json& j) {
     m.rms_jerk = j.at("rms_jerk").get<double>();
     m.cycles = j.at("cycles").get<int>();
     m.fallbacks = j.at("fallbacks").get<int>();
+    // Absent in files of earlier versions (which braked in lane instead: counted as fallbacks).
+    m.no_safe_policy = j.value("no_safe_policy_cycles", 0);
     m.deadline_hits = j.at("deadline_hits").get<int>();
     m.planning_ms_mean = j.at("planning_ms_mean").get<double>();
     m.planning_ms_max = j.at("planning_ms_max").get<double>();
@@ -445,6 +443,7 @@ nlohmann::json ToJson(const ClosedLoopSummary& s) {
           {"planning_ms_max", s.planning_ms_max},
           {"cycles", s.cycles},
           {"fallbacks", s.fallbacks},
+          {"no_safe_policy_cycles", s.no_safe_policy},
           {"deadline_hits", s.deadline_hits}};
 }
 

@@ -50,29 +50,6 @@ TEST(ClosedLoopSummaryTest, EpisodeJsonRoundTripsForShardMerging) {
   EXPECT_THROW(EpisodeMetricsFromJson(nlohmann::json{{"ego", "x"}}), InputError);
 }
 
-TEST(ClosedLoopTest, AtFaultOnlyWhenHittingFromBehindOrMovingIntoTheOther) {
-  SyntheticRoadSpec spec;
-  spec.main_lanes = 3;
-  const Road road = Road::FromSpec(spec);
-  const auto at = [&](std::int64_t id, double s, double y, double heading) {
-    World::Vehicle v;
-    v.id = id;
-    v.state.x = s;
-    v.state.y = y;
-    v.state.heading = heading;
-    v.state.speed = 20;
-    return v;
-  };
-  const double y2 = road.lane(2).centre_offset(100);
-  // Ego behind the other in its lane: at fault.
-  EXPECT_TRUE(EgoAtFault(World(&road, {at(0, 100, y2, 0), at(1, 104, y2, 0)}), 0, 1));
-  // Ego ahead, rear-ended while keeping its lane: not at fault.
-  EXPECT_FALSE(EgoAtFault(World(&road, {at(0, 104, y2, 0), at(1, 100, y2, 0)}), 0, 1));
-  // Ego ahead but steering left into a vehicle behind it on the left: at fault.
-  const double y1 = road.lane(1).centre_offset(100);
-  EXPECT_TRUE(EgoAtFault(World(&road, {at(0, 102, y2 + 1.0, 0.1), at(1, 100, y1, 0)}), 0, 1));
-}
-
 TEST(ClosedLoopTest, ShortEpisodesRunAndReplanEveryTenthOfASecond) {
   ClosedLoopOptions o;
   o.scenario = "us101-free";

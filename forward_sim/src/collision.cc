@@ -17,6 +17,8 @@ constexpr double kReachMargin = 1.0;  // m
 // Lateral slack for a footprint near a lane edge: the lane strips follow the reference polyline,
 // whose direction jumps at each vertex, while the box is measured against one segment.
 constexpr double kEdgeSlack = 0.1;  // m
+// Slower sideways motion is lane keeping, not moving into a neighbour.
+constexpr double kAtFaultLateralSpeed = 0.2;  // m/s
 
 double HalfDiagonal(const World::Vehicle& v) {
   return 0.5 * std::hypot(v.shape.length, v.shape.width);
@@ -156,6 +158,14 @@ double TimeToCollision(const World& world, std::size_t i) {
     ttc = std::min(ttc, std::max(lead.gap, 0.0) / closing);
   }
   return ttc;
+}
+
+bool AtFault(const World& world, std::size_t a, std::size_t b) {
+  const RoadPose& e = world.vehicle(a).pose;
+  const RoadPose& o = world.vehicle(b).pose;
+  if (o.s > e.s) return true;
+  const double towards = (o.d - e.d) * e.v_lat;
+  return towards > 0 && std::abs(e.v_lat) > kAtFaultLateralSpeed;
 }
 
 }  // namespace mpdm

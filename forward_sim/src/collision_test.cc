@@ -226,5 +226,28 @@ TEST(TimeToCollisionTest, UsesSpeedAlongTheRoad) {
   EXPECT_NEAR(TimeToCollision(world, 0), 25.5 / (20.0 * std::cos(0.6) - 10.0), 1e-12);
 }
 
+TEST(AtFaultTest, OnlyWhenHittingFromBehindOrMovingIntoTheOther) {
+  SyntheticRoadSpec spec;
+  spec.main_lanes = 3;
+  const Road road = Road::FromSpec(spec);
+  const auto at = [&](std::int64_t id, double s, double y, double heading) {
+    World::Vehicle v;
+    v.id = id;
+    v.state.x = s;
+    v.state.y = y;
+    v.state.heading = heading;
+    v.state.speed = 20;
+    return v;
+  };
+  const double y2 = road.lane(2).centre_offset(100);
+  // Vehicle 0 behind the other in its lane: at fault.
+  EXPECT_TRUE(AtFault(World(&road, {at(0, 100, y2, 0), at(1, 104, y2, 0)}), 0, 1));
+  // Vehicle 0 ahead, rear-ended while keeping its lane: not at fault.
+  EXPECT_FALSE(AtFault(World(&road, {at(0, 104, y2, 0), at(1, 100, y2, 0)}), 0, 1));
+  // Vehicle 0 ahead but steering left into a vehicle behind it on the left: at fault.
+  const double y1 = road.lane(1).centre_offset(100);
+  EXPECT_TRUE(AtFault(World(&road, {at(0, 102, y2 + 1.0, 0.1), at(1, 100, y1, 0)}), 0, 1));
+}
+
 }  // namespace
 }  // namespace mpdm

@@ -6,6 +6,7 @@
 #include <numeric>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include "mpdm/common/error.h"
 #include "mpdm/forward_sim/simulator.h"
@@ -115,6 +116,8 @@ struct Candidate {
 struct RolloutResult {
   RewardTerms terms;
   bool collided = false;
+  bool collided_at_fault = false;
+  double at_fault_contact_s = 0;  // the horizon when none
   double min_ttc = std::numeric_limits<double>::infinity();
   std::vector<TrajectoryPoint> trajectory;  // scenario 0 only
 };
@@ -394,6 +397,8 @@ Decision MpdmPlanner::RunOnce(const PlanningInput& input, Deadline deadline) {
     }
     out.terms = scorer.Finish(sim.world());
     out.collided = scorer.collided();
+    out.collided_at_fault = scorer.collided_at_fault();
+    out.at_fault_contact_s = std::min(scorer.at_fault_contact_s(), config_.horizon);
     out.min_ttc = scorer.min_ttc();
   };
   const auto rollout = [&](std::size_t task) {
@@ -405,7 +410,7 @@ Decision MpdmPlanner::RunOnce(const PlanningInput& input, Deadline deadline) {
   };
   const auto claim = [&](std::size_t task) { return task < nc || !deadline.Expired(); };
   const std::size_t claimed = impl_->pool.Run(nc * ns, claim, rollout);
-  const std::size_t evaluated = std::max<std::size_t>(1, claimed / nc);
+  const std::size_t evaluated = std::max<std::size_t>(1, claimed / std::max<std::size_t>(nc, 1));
   decision.deadline_hit = evaluated < ns;
   decision.rollouts = static_cast<int>(evaluated * nc);
 
@@ -432,12 +437,14 @@ Decision MpdmPlanner::RunOnce(const PlanningInput& input, Deadline deadline) {
       e.terms.navigation += w * r.terms.navigation;
       e.terms.consistency += w * r.terms.consistency;
       if (r.collided) e.collision_probability += w;
+      if (r.collided_at_fault) e.at_fault_collision_probability += w;
+      e.at_fault_contact_s += w * r.at_fault_contact_s;
       e.min_ttc = std::min(e.min_ttc, r.min_ttc);
       reward_weight.emplace_back(total, w);
     }
     e.cvar = ConditionalValueAtRisk(std::move(reward_weight), config_.cvar_alpha);
     e.score = (1.0 - config_.risk_weight) * e.expected + config_.risk_weight * e.cvar;
-    e.safe = e.collision_probability <= config_.max_collision_probability;
+    e.safe = e.at_fault_collision_probability <= config_.max_collision_probability;
     e.trajectory = results[c].trajectory;
     if (e.safe &&
         (best < 0 || e.score > decision.evaluations[static_cast<std::size_t>(best)].score)) {
@@ -446,28 +453,36 @@ Decision MpdmPlanner::RunOnce(const PlanningInput& input, Deadline deadline) {
     decision.evaluations.push_back(std::move(e));
   }
 
-  if (best >= 0) {
-    const PolicyEvaluation& chosen = decision.evaluations[static_cast<std::size_t>(best)];
-    decision.policy = chosen.policy;
-    decision.target_lane = chosen.target_lane;
-    decision.trajectory = chosen.trajectory;
-  } else {
-    // No candidate is collision-free in every evaluated scenario: brake in lane, flagged.
-    double least = 1.0;
-    for (const PolicyEvaluation& e : decision.evaluations) {
-      least = std::min(least, e.collision_probability);
+  if (best < 0) {
+    // No candidate is free of a collision the ego causes in every evaluated scenario: the
+    // least-bad one, by the same evaluations.
+    for (std::size_t c = 0; c < nc; ++c) {
+      const PolicyEvaluation& e = decision.evaluations[c];
+      const PolicyEvaluation* b =
+          best < 0 ? nullptr : &decision.evaluations[static_cast<std::size_t>(best)];
+      const auto rank = [](const PolicyEvaluation& x) {
+        return std::make_tuple(-x.at_fault_collision_probability, x.at_fault_contact_s, x.score);
+      };
+      if (b == nullptr || rank(e) > rank(*b)) {
+        best = static_cast<int>(c);
+      }
     }
+    decision.no_safe_policy = true;
+  }
+  if (best < 0) {
+    // No candidate at all (no lane to keep): brake where it stands, flagged.
     RolloutResult brake;
     simulate(*MakeFallbackDriver(config_, input.desired_speed), 0, brake);
     decision.trajectory = std::move(brake.trajectory);
     decision.policy = {LateralIntent::kKeep, SpeedVariant::kDecelerate};
     decision.target_lane = ego_lane;
     decision.fallback = true;
-    std::ostringstream why;
-    why << "no safe policy: every candidate collides in an evaluated scenario (lowest collision "
-           "probability "
-        << least << ")";
-    decision.fallback_reason = why.str();
+    decision.fallback_reason = "no candidate policy: the ego's lane has no neighbour to keep";
+  } else {
+    const PolicyEvaluation& chosen = decision.evaluations[static_cast<std::size_t>(best)];
+    decision.policy = chosen.policy;
+    decision.target_lane = chosen.target_lane;
+    decision.trajectory = chosen.trajectory;
   }
   decision.planning_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

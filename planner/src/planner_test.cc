@@ -151,14 +151,48 @@ TEST(PlannerRouteTest, WithoutARouteTheEgoStaysOnTheMainline) {
   EXPECT_TRUE(exit_considered);
 }
 
-TEST_F(PlannerTest, BlockedAheadInEveryLaneFallsBackToBrakingFlagged) {
+TEST_F(PlannerTest, BlockedAheadInEveryLaneTakesTheLeastBadCandidateBraking) {
   PlanningInput in = EgoAt(2, 500, 30.0);
   for (int lane = 1; lane <= 3; ++lane) in.vehicles.push_back(OnLane(road_, lane, lane, 512, 0.0));
   const Decision d = Plan(in);
-  EXPECT_TRUE(d.fallback);
-  EXPECT_FALSE(d.fallback_reason.empty());
+  // Every candidate runs into a stopped vehicle: the ego's fault everywhere. The least bad is the
+  // one that hits latest, braking in lane.
+  EXPECT_TRUE(d.no_safe_policy);
+  EXPECT_FALSE(d.fallback);
   EXPECT_EQ(ToString(d.policy), "LK-decelerate");
-  for (const PolicyEvaluation& e : d.evaluations) EXPECT_FALSE(e.safe) << ToString(e.policy);
+  for (const PolicyEvaluation& e : d.evaluations) {
+    EXPECT_FALSE(e.safe) << ToString(e.policy);
+    EXPECT_DOUBLE_EQ(e.at_fault_collision_probability, 1.0) << ToString(e.policy);
+    EXPECT_LE(e.at_fault_contact_s, Evaluation(d, "LK-decelerate").at_fault_contact_s)
+        << ToString(e.policy);
+  }
+}
+
+// The highD case of issue 16: a vehicle closing fast from behind collides with the ego in every
+// rollout, so no candidate used to be safe and the planner braked in lane, the worst answer. Being
+// run into is not the ego's doing: the candidates stay safe, and the best of them by score
+// (speeding up, away from the closing vehicle) is taken.
+TEST_F(PlannerTest, AVehicleClosingFromBehindDoesNotMakeTheEgoBrake) {
+  const Road one_lane = StraightRoad(1);
+  PlanningInput in;
+  in.stamp = 10.0;
+  in.ego = OnLane(one_lane, 0, 1, 500, 20.0);
+  in.desired_speed = 29.0;
+  // 10.5 m gap, closing at 14 m/s: it runs into the ego whatever the ego does within 4 s.
+  in.vehicles.push_back(OnLane(one_lane, 1, 1, 485, 34.0));
+  MpdmPlanner planner(
+      {}, std::make_unique<ScriptedPredictor>(std::map<std::int64_t, std::array<double, 3>>{}));
+  planner.Init(&one_lane);
+  const Decision d = planner.RunOnce(in);
+  ASSERT_EQ(d.evaluations.size(), 3u);  // LK x keep, accelerate, decelerate
+  for (const PolicyEvaluation& e : d.evaluations) {
+    EXPECT_GT(e.collision_probability, 0.0) << ToString(e.policy);  // it does hit the ego ...
+    EXPECT_EQ(e.at_fault_collision_probability, 0.0) << ToString(e.policy);  // ... from behind
+    EXPECT_TRUE(e.safe) << ToString(e.policy);
+  }
+  EXPECT_FALSE(d.fallback);
+  EXPECT_FALSE(d.no_safe_policy);
+  EXPECT_EQ(ToString(d.policy), "LK-accelerate");
 }
 
 TEST_F(PlannerTest, DeterministicForTheSameInputAndSeed) {

@@ -16,19 +16,27 @@ int MainLanes(const Road& road) {
                                         [](const Lane& l) { return l.kind == LaneKind::kMain; }));
 }
 
+struct Contact {
+  bool any = false;
+  bool at_fault = false;  // the ego caused one of them
+};
+
 // Collision test against the vehicles near the ego along s only: a rollout holds tens of
 // vehicles, a full FindCollisions per step would cost more than the whole reward.
-bool EgoCollides(const World& world, std::size_t ego) {
+Contact EgoContact(const World& world, std::size_t ego) {
   const World::Vehicle& e = world.vehicle(ego);
   const OrientedBox box = BoxOf(e);
+  Contact c;
   for (std::size_t j = 0; j < world.size(); ++j) {
     if (j == ego) continue;
     const World::Vehicle& o = world.vehicle(j);
     const double reach = 0.5 * (e.shape.length + o.shape.length) + 2.0;
     if (std::abs(o.pose.s - e.pose.s) > reach) continue;
-    if (Overlap(box, BoxOf(o))) return true;
+    if (!Overlap(box, BoxOf(o))) continue;
+    c.any = true;
+    c.at_fault = c.at_fault || AtFault(world, ego, j);
   }
-  return false;
+  return c;
 }
 
 double Hinge(double x) { return std::max(0.0, x); }
@@ -103,7 +111,13 @@ void RolloutScorer::Observe(const World& world, double dt) {
     if (lane_ != 0 && lane != lane_) ++lane_changes_;
     lane_ = lane;
   }
-  collided_ = collided_ || EgoCollides(world, ego_);
+  if (!collided_) {
+    // Fault is judged at the first contact; what follows it is its consequence.
+    const Contact c = EgoContact(world, ego_);
+    collided_ = c.any;
+    collided_at_fault_ = c.at_fault;
+    if (c.at_fault) at_fault_contact_s_ = steps_ * dt;
+  }
 }
 
 RewardTerms RolloutScorer::Finish(const World& world) const {

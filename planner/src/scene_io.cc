@@ -162,6 +162,7 @@ nlohmann::json ToJson(const Decision& d) {
   j["target_lane"] = d.target_lane;
   j["fallback"] = d.fallback;
   if (d.fallback) j["fallback_reason"] = d.fallback_reason;
+  j["no_safe_policy"] = d.no_safe_policy;
   j["scenarios_sampled"] = d.scenarios_sampled;
   j["rollouts"] = d.rollouts;
   j["deadline_hit"] = d.deadline_hit;
@@ -181,6 +182,7 @@ nlohmann::json ToJson(const Decision& d) {
                              {"score", e.score},
                              {"safe", e.safe},
                              {"collision_probability", e.collision_probability},
+                             {"at_fault_collision_probability", e.at_fault_collision_probability},
                              {"min_ttc", finite(e.min_ttc)},
                              {"terms",
                               {{"efficiency", e.terms.efficiency},

@@ -58,6 +58,7 @@ struct EpisodeMetrics {
   int lane_changes = 0;         // completed changes between lanes
   double rms_jerk = 0;          // m/s^3
   int cycles = 0, fallbacks = 0, deadline_hits = 0;
+  int no_safe_policy = 0;  // cycles where no candidate was safe (the least-bad one was taken)
   double planning_ms_mean = 0, planning_ms_max = 0;
   std::vector<double> planning_ms;  // every cycle (for percentiles when merging)
 };
@@ -70,12 +71,6 @@ struct ClosedLoopFrame {
   const Decision* decision = nullptr;  // the latest decision (null for the rule ego)
 };
 using FrameCallback = std::function<void(const ClosedLoopFrame&)>;
-
-// The at-fault rule for a collision of the ego with `other`: the ego ran into it from behind
-// (the other's centre ahead of the ego's along the road), or it moved sideways into a vehicle
-// beside or behind it (lateral speed towards the other above 0.2 m/s). Being rear-ended while
-// keeping the lane is not the ego's fault.
-bool EgoAtFault(const World& world, std::size_t ego, std::size_t other);
 
 // The scenario as the closed loop drives it: its section with road_extension metres of plain
 // main lanes added downstream (ramps, bottleneck and lanes of the section stay in place).
@@ -131,7 +126,7 @@ struct ClosedLoopSummary {
   double lane_changes_per_min = 0;
   double rms_jerk = 0;  // over all steps
   double planning_ms_mean = 0, planning_ms_p99 = 0, planning_ms_max = 0;
-  int fallbacks = 0, deadline_hits = 0, cycles = 0;
+  int fallbacks = 0, deadline_hits = 0, cycles = 0, no_safe_policy = 0;
 };
 
 // Aggregates episodes (any order, from any number of shards).
@@ -145,7 +140,7 @@ nlohmann::json ToJson(const ClosedLoopSummary& s);
 // destroys a driver whose vehicle leaves the road).
 struct PlanningStats {
   std::vector<double> planning_ms;  // per cycle
-  int fallbacks = 0, deadline_hits = 0;
+  int fallbacks = 0, deadline_hits = 0, no_safe_policy = 0;
   int input_errors = 0;  // cycles whose input the planner refused (flagged fallback instead)
 };
 

@@ -114,8 +114,17 @@ struct PolicyEvaluation {
   double score = 0;     // the ranking value: (1 - risk_weight) * expected + risk_weight * cvar
   RewardTerms terms;    // likelihood-weighted mean of each term
   double collision_probability = 0;  // weight of the scenarios where the ego collides
+  // ... where the ego causes the collision (forward_sim's AtFault: it runs into a vehicle ahead
+  // or moves sideways into one); being run into while keeping the lane is not the ego's doing.
+  double at_fault_collision_probability = 0;
+  // Likelihood-weighted mean time to that collision, the horizon where there is none, s: among
+  // unsafe candidates the later contact is the lesser evil (braking buys time to react).
+  double at_fault_contact_s = 0;
   double min_ttc = std::numeric_limits<double>::infinity();  // over all scenarios, s
-  bool safe = true;  // collision_probability <= config.max_collision_probability
+  // at_fault_collision_probability <= config.max_collision_probability. A collision the ego does
+  // not cause still costs its reward (the collision weight), so a candidate that avoids it wins
+  // where one exists, but it cannot make every candidate unsafe.
+  bool safe = true;
   std::vector<TrajectoryPoint> trajectory;  // the ego under this policy, most likely scenario
 };
 
@@ -126,10 +135,16 @@ struct Decision {
   // Every candidate whose target lane exists, in AllEgoPolicies() order.
   std::vector<PolicyEvaluation> evaluations;
   std::vector<BehaviorLikelihood> predictions;  // of input.vehicles, same order
-  // No safe candidate, or the caller asked for Fallback(): `policy` reads LK-decelerate and the
-  // executor brakes in lane (MakeDecisionDriver).
+  // The caller asked for Fallback() (no plan: stale or missing input, ...): `policy` reads
+  // LK-decelerate and the executor brakes in lane (MakeDecisionDriver).
   bool fallback = false;
   std::string fallback_reason;  // why, when fallback
+  // No candidate was safe: every one may cause a collision in some evaluated scenario. The
+  // least-bad candidate is taken (lowest at-fault collision probability, then the latest at-fault
+  // contact, then the highest score;
+  // braking in lane is one of the candidates, LK-decelerate), not a blind brake in lane, which on a
+  // highway is often the worst answer (a vehicle closing from behind).
+  bool no_safe_policy = false;
   int scenarios_sampled = 0;
   int rollouts = 0;
   bool deadline_hit = false;

@@ -48,6 +48,10 @@ class RolloutScorer {
   // After every step of length dt.
   void Observe(const World& world, double dt);
   bool collided() const { return collided_; }
+  // The first collision was the ego's doing (forward_sim's AtFault against any vehicle it touched).
+  bool collided_at_fault() const { return collided_at_fault_; }
+  // Time into the rollout of that first collision, when at fault (+infinity otherwise), s.
+  double at_fault_contact_s() const { return at_fault_contact_s_; }
   double min_ttc() const { return min_ttc_; }
   int lane_changes() const { return lane_changes_; }
 
@@ -69,6 +73,8 @@ class RolloutScorer {
   double min_ttc_ = std::numeric_limits<double>::infinity();
   int lane_changes_ = 0;
   bool collided_ = false;
+  bool collided_at_fault_ = false;
+  double at_fault_contact_s_ = std::numeric_limits<double>::infinity();
 };
 
 }  // namespace mpdm
