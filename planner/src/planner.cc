@@ -354,14 +354,17 @@ Decision MpdmPlanner::RunOnce(const PlanningInput& input, Deadline deadline) {
   decision.scenarios_sampled = static_cast<int>(setup.scenarios.size());
 
   // 3. Candidates: every policy whose target lane exists. An off-ramp is a target only when the
-  // route asks for it: a change into it is a change of route, not of lane.
+  // route asks for it: a change into it is a change of route, not of lane. An on-ramp never is:
+  // it ends, and an ego that moved into it from the mainline drives off the road where it does
+  // (I-80's on-ramp: 46 refused cycles in 60 generated episodes before this rule).
   for (const EgoPolicy& p : AllEgoPolicies()) {
     const std::optional<int> target = TargetLane(road, ego_lane, ego_s, p.lateral);
     if (!target) continue;
-    if (*target != ego_lane && road.lane(*target).kind == LaneKind::kOffRamp &&
-        *target != input.route.target_lane) {
+    const LaneKind kind = road.lane(*target).kind;
+    if (*target != ego_lane && kind == LaneKind::kOffRamp && *target != input.route.target_lane) {
       continue;
     }
+    if (*target != ego_lane && kind == LaneKind::kOnRamp) continue;
     setup.candidates.push_back(
         {p, *target, MakeEgoDriver(config_, p, input.desired_speed, ego_now.speed)});
   }

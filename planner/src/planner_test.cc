@@ -151,6 +151,36 @@ TEST(PlannerRouteTest, WithoutARouteTheEgoStaysOnTheMainline) {
   EXPECT_TRUE(exit_considered);
 }
 
+TEST(PlannerRouteTest, NoCandidateMovesIntoAnOnRampThatEnds) {
+  SyntheticRoadSpec spec;
+  spec.main_lanes = 2;
+  spec.length = 3000;
+  spec.extra_lanes = {{LaneKind::kOnRamp, 0.0, 700.0}};  // lane 3, ending at 700 m
+  const Road road = Road::FromSpec(spec);
+  MpdmPlanner planner({}, std::make_unique<ScriptedPredictor>());
+  planner.Init(&road);
+  // In the right main lane behind a slow leader, the left lane blocked beside: the empty on-ramp
+  // on the right looks faster, but it ends 200 m ahead.
+  PlanningInput in;
+  in.desired_speed = 29.0;
+  in.ego = OnLane(road, 0, 2, 500, 25.0);
+  in.vehicles.push_back(OnLane(road, 1, 2, 530, 12.0));
+  in.vehicles.push_back(OnLane(road, 2, 1, 500, 25.0));
+  const Decision d = planner.RunOnce(in);
+  ASSERT_FALSE(d.evaluations.empty());
+  for (const PolicyEvaluation& e : d.evaluations) {
+    EXPECT_NE(e.target_lane, 3) << ToString(e.policy);
+  }
+  EXPECT_NE(d.target_lane, 3);
+  // From the on-ramp itself, merging onto the mainline is of course a candidate.
+  in.ego = OnLane(road, 0, 3, 500, 25.0);
+  in.vehicles.clear();
+  bool merge = false;
+  for (const PolicyEvaluation& e : planner.RunOnce(in).evaluations)
+    merge = merge || e.target_lane == 2;
+  EXPECT_TRUE(merge);
+}
+
 TEST_F(PlannerTest, BlockedAheadInEveryLaneTakesTheLeastBadCandidateBraking) {
   PlanningInput in = EgoAt(2, 500, 30.0);
   for (int lane = 1; lane <= 3; ++lane) in.vehicles.push_back(OnLane(road_, lane, lane, 512, 0.0));
