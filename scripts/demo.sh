@@ -3,7 +3,8 @@
 # calibrated US-101-like traffic, drawn as an animated GIF, PNG frames and a timeline (out/demo/).
 # When the real US-101 tracks are present (MPDM_DATA_DIR, else ../shared/data) a 20 s replay of
 # them follows, with every vehicle's predicted behaviour against what it did and an MPDM ego
-# taking over one of them (out/demo-recorded/). docs/demos.md explains the pictures.
+# taking over one of them (out/demo-recorded/), and likewise on a highD recording when the shared
+# highD data is there (out/demo-highd/). docs/demos.md explains the pictures.
 set -euo pipefail
 build=${1:-build}
 mpdm="$build/bin/mpdm"
@@ -21,5 +22,12 @@ else
   echo
   echo "(no real NGSIM tracks in $data/ngsim: skipping mpdm demo recorded)"
 fi
+highd="$data/highd/01_tracks.csv.gz"
+[ -f "$highd" ] || highd=""
+if [ -n "$highd" ]; then
+  echo
+  echo "== mpdm demo recorded: 20 s of real highD traffic ($highd; non-commercial research data)"
+  "$mpdm" demo recorded --recording "$highd" --seconds 20 --out out/demo-highd
+fi
 echo
-echo "demo: pictures in out/demo/ (demo.gif, frames/, timeline.png)${real:+ and out/demo-recorded/}"
+echo "demo: pictures in out/demo/ (demo.gif, frames/, timeline.png)${real:+ and out/demo-recorded/}${highd:+ and out/demo-highd/}"
