@@ -27,15 +27,6 @@ std::string_view Trim(std::string_view s) {
   return s;
 }
 
-bool EqualsIgnoreCase(std::string_view a, std::string_view b) {
-  if (a.size() != b.size()) return false;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    const auto lower = [](char c) { return c >= 'A' && c <= 'Z' ? static_cast<char>(c + 32) : c; };
-    if (lower(a[i]) != lower(b[i])) return false;
-  }
-  return true;
-}
-
 // Splits at commas; fields trimmed.
 void SplitFields(std::string_view line, std::vector<std::string_view>& out) {
   out.clear();
@@ -139,6 +130,12 @@ class CsvReader {
   double Positive(int c) const {
     const double v = Double(c);
     if (!(v > 0)) FailColumn(c, "must be positive, got " + FormatNumber(v));
+    return v;
+  }
+  // A bounding box side: positive and at most `max` metres.
+  double Size(int c, double max) const {
+    const double v = Positive(c);
+    if (v > max) FailColumn(c, FormatNumber(v) + " m is not a vehicle");
     return v;
   }
 
@@ -344,10 +341,8 @@ std::vector<HighDTrackMeta> ParseHighDTracksMeta(std::string_view text, std::str
     HighDTrackMeta m;
     m.id = csv.Int(id);
     if (m.id < 0) csv.FailColumn(id, "negative id");
-    m.width = csv.Positive(width);
-    m.height = csv.Positive(height);
-    if (m.width > kMaxSize) csv.FailColumn(width, FormatNumber(m.width) + " m is not a vehicle");
-    if (m.height > kMaxSize) csv.FailColumn(height, FormatNumber(m.height) + " m is not a vehicle");
+    m.width = csv.Size(width, kMaxSize);
+    m.height = csv.Size(height, kMaxSize);
     m.initial_frame = csv.Int32(initial, 0, kMaxFrame);
     m.final_frame = csv.Int32(final_frame, m.initial_frame, kMaxFrame);
     if (frames >= 0) m.num_frames = csv.Int32(frames, 0, kMaxFrame);
@@ -390,10 +385,8 @@ std::vector<HighDTrackRow> ParseHighDTracks(std::string_view text, std::string_v
     if (r.id < 0) csv.FailColumn(id, "negative id");
     r.x = csv.Bounded(x, -kMaxCoordinate, kMaxCoordinate);
     r.y = csv.Bounded(y, -kMaxCoordinate, kMaxCoordinate);
-    r.width = csv.Positive(width);
-    r.height = csv.Positive(height);
-    if (r.width > kMaxSize) csv.FailColumn(width, FormatNumber(r.width) + " m is not a vehicle");
-    if (r.height > kMaxSize) csv.FailColumn(height, FormatNumber(r.height) + " m is not a vehicle");
+    r.width = csv.Size(width, kMaxSize);
+    r.height = csv.Size(height, kMaxSize);
     r.vx = csv.Bounded(vx, -kMaxRate, kMaxRate);
     r.vy = csv.Bounded(vy, -kMaxRate, kMaxRate);
     if (ax >= 0) r.ax = csv.Bounded(ax, -kMaxRate, kMaxRate);

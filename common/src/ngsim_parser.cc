@@ -110,17 +110,6 @@ bool IsBlankLine(std::string_view line) {
   return true;
 }
 
-bool EqualsIgnoreCase(std::string_view a, std::string_view b) {
-  if (a.size() != b.size()) return false;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    char x = a[i], y = b[i];
-    if (x >= 'A' && x <= 'Z') x = static_cast<char>(x - 'A' + 'a');
-    if (y >= 'A' && y <= 'Z') y = static_cast<char>(y - 'A' + 'a');
-    if (x != y) return false;
-  }
-  return true;
-}
-
 // Missing values as the portal (empty), R ("NA") and pandas ("NaN") write them.
 bool IsMissingValue(std::string_view s) {
   return s.empty() || EqualsIgnoreCase(s, "NA") || EqualsIgnoreCase(s, "N/A") ||

@@ -21,6 +21,9 @@ bool IsGzipFile(const std::string& path);
 // Throws as ReadWholeFile.
 std::string ReadFirstLine(const std::string& path, std::size_t max_bytes = 1 << 16);
 
+// ASCII case-insensitive equality (header names, class names, "NaN").
+bool EqualsIgnoreCase(std::string_view a, std::string_view b);
+
 // A field shown in a message: at most 40 bytes, non-printable bytes escaped, so that a binary
 // file gives a readable one-line error.
 std::string Quoted(std::string_view s);
