@@ -40,8 +40,7 @@ nlohmann::json Stats(const BehaviorDataset& ds) {
   double lk = 0, v_lat_sq = 0, d_centre_sq = 0, drifting = 0;
   for (const BehaviorSample& s : ds.samples()) {
     if (ds.events()[s.event].type != EventType::kLaneKeep) continue;
-    const ObservedState& last =
-        ds.History(s.recording, static_cast<std::int32_t>(s.track), s.frame).last();
+    const ObservedState last = ds.StateAt(s.recording, static_cast<std::int32_t>(s.track), s.frame);
     lk += 1;
     v_lat_sq += last.v_lat * last.v_lat;
     d_centre_sq += last.d_centre * last.d_centre;

@@ -276,7 +276,8 @@ BehaviorDataset BehaviorDataset::Build(std::vector<Recording> recordings,
       std::vector<std::int32_t> passages;
       if (rules.highd) {
         for (std::size_t p = 1; p < tr.points.size(); ++p) {
-          if (tr.points[p].lane_id != tr.points[p - 1].lane_id) passages.push_back(tr.points[p].frame);
+          if (tr.points[p].lane_id != tr.points[p - 1].lane_id)
+            passages.push_back(tr.points[p].frame);
         }
       }
       // LK events: one window per stretch without crossing.
@@ -337,21 +338,33 @@ std::vector<std::size_t> BehaviorDataset::SamplesOf(Split split) const {
   return out;
 }
 
-VehicleHistory BehaviorDataset::History(std::uint32_t recording, std::int32_t track,
-                                        std::int32_t frame) const {
+const Track& BehaviorDataset::CheckedTrack(std::uint32_t recording, std::int32_t track) const {
   MPDM_CHECK_ARGUMENT(recording < recordings_.size(), "recording", "index out of range");
   const Recording& rec = recordings_[recording];
   MPDM_CHECK_ARGUMENT(track >= 0 && static_cast<std::size_t>(track) < rec.tracks.size(), "track",
                       "index out of range");
-  const Track& tr = rec.tracks[static_cast<std::size_t>(track)];
+  return rec.tracks[static_cast<std::size_t>(track)];
+}
+
+VehicleHistory BehaviorDataset::History(std::uint32_t recording, std::int32_t track,
+                                        std::int32_t frame) const {
+  const Track& tr = CheckedTrack(recording, track);
+  const Road& road = recordings_[recording].road;
   VehicleHistory h;
   h.id = tr.vehicle_id;
   h.length = tr.length;
   for (std::int32_t f = std::max(tr.first_frame(), frame - (kHistoryFrames - 1));
        f <= std::min(frame, tr.last_frame()); ++f) {
-    h.states.push_back(StateOf(rec.road, *tr.At(f)));
+    h.states.push_back(StateOf(road, *tr.At(f)));
   }
   return h;
+}
+
+ObservedState BehaviorDataset::StateAt(std::uint32_t recording, std::int32_t track,
+                                       std::int32_t frame) const {
+  const TrackPoint* p = CheckedTrack(recording, track).At(frame);
+  MPDM_CHECK_ARGUMENT(p != nullptr, "frame", "not covered by the track");
+  return StateOf(recordings_[recording].road, *p);
 }
 
 void BehaviorDataset::Gather(std::span<const std::size_t> ids, const FeatureNormalization& norm,

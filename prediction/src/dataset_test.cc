@@ -143,6 +143,25 @@ TEST(BehaviorDatasetTest, SamplesWhoseHistoryIsCutAreLeftOut) {
   EXPECT_EQ(samples.front()->frame, 119);
 }
 
+TEST(BehaviorDatasetTest, StateAtIsTheLastStateOfTheHistory) {
+  SceneBuilder b;
+  b.Vehicle(1, 100, 300, 0, ChangeLeftAt(185));
+  const BehaviorDataset ds = BehaviorDataset::Build({b.Build()}, {});
+  for (const std::int32_t frame : {100, 150, 184, 185, 300}) {
+    const ObservedState a = ds.StateAt(0, 0, frame);
+    const ObservedState h = ds.History(0, 0, frame).last();
+    EXPECT_EQ(a.s, h.s);
+    EXPECT_EQ(a.d, h.d);
+    EXPECT_EQ(a.v_lat, h.v_lat);
+    EXPECT_EQ(a.d_centre, h.d_centre);
+    EXPECT_EQ(a.lane_id, h.lane_id);
+  }
+  EXPECT_EQ(ds.StateAt(0, 0, 184).lane_id, 2);
+  EXPECT_EQ(ds.StateAt(0, 0, 185).lane_id, 1);
+  EXPECT_THROW(ds.StateAt(0, 0, 99), std::invalid_argument);
+  EXPECT_THROW(ds.StateAt(0, 1, 150), std::invalid_argument);
+}
+
 TEST(BehaviorDatasetTest, SplitsByVehicleSoNoVehicleIsInTwoSets) {
   SceneBuilder b;
   for (int id = 1; id <= 10; ++id) b.Vehicle(id, 1, 300, 30.0 * id, Keep(1 + id % 3));

@@ -17,8 +17,9 @@
 //           crossing and >= 1 s after; samples from TTLC = min(8 s, track before - 2 s) to 0.1 s.
 //           LK: a stretch of >= 10 s; samples from 2 s into it, at most 80, each with 4 s of
 //           observed future in which the centre passes no dividing line (not even one that is
-//           not held long enough to be a crossing above), and (choice) ending before the first sample of
-//           an LC event that ends the stretch, so that no frame is both an LK and an LC sample.
+//           not held long enough to be a crossing above), and (choice) ending before the first
+//           sample of an LC event that ends the stretch, so that no frame is both an LK and an LC
+//           sample.
 
 #include <array>
 #include <cstdint>
@@ -129,6 +130,9 @@ class BehaviorDataset {
   // The history (ending at `frame`) of a track, in road coordinates; shorter than kHistoryFrames
   // where the track starts later.
   VehicleHistory History(std::uint32_t recording, std::int32_t track, std::int32_t frame) const;
+  // The last state of that history alone (the track must cover `frame`; std::invalid_argument
+  // otherwise).
+  ObservedState StateAt(std::uint32_t recording, std::int32_t track, std::int32_t frame) const;
 
   // Binary cache (docs/dataset.md) of what Build computed from the recordings: events and
   // samples. Recordings themselves are re-read (the parser does a 15-minute file in about a
@@ -140,6 +144,9 @@ class BehaviorDataset {
                               std::vector<Recording> recordings);
 
  private:
+  // recordings_[recording].tracks[track], the indices checked (std::invalid_argument).
+  const Track& CheckedTrack(std::uint32_t recording, std::int32_t track) const;
+
   std::vector<Recording> recordings_;
   std::vector<BehaviorEvent> events_;
   std::vector<BehaviorSample> samples_;
