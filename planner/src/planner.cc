@@ -459,14 +459,12 @@ Decision MpdmPlanner::RunOnce(const PlanningInput& input, Deadline deadline) {
   if (best < 0) {
     // No candidate is free of a collision the ego causes in every evaluated scenario: the
     // least-bad one, by the same evaluations.
+    const auto rank = [](const PolicyEvaluation& x) {
+      return std::make_tuple(-x.at_fault_collision_probability, x.at_fault_contact_s, x.score);
+    };
     for (std::size_t c = 0; c < nc; ++c) {
-      const PolicyEvaluation& e = decision.evaluations[c];
-      const PolicyEvaluation* b =
-          best < 0 ? nullptr : &decision.evaluations[static_cast<std::size_t>(best)];
-      const auto rank = [](const PolicyEvaluation& x) {
-        return std::make_tuple(-x.at_fault_collision_probability, x.at_fault_contact_s, x.score);
-      };
-      if (b == nullptr || rank(e) > rank(*b)) {
+      if (best < 0 || rank(decision.evaluations[c]) >
+                          rank(decision.evaluations[static_cast<std::size_t>(best)])) {
         best = static_cast<int>(c);
       }
     }
