@@ -244,12 +244,13 @@ TEST(HighDTest, GzipTracksReadLikePlainOnes) {
   HighDFiles plain, gz;
   for (HighDFiles* f : {&plain, &gz}) f->Vehicle(1, 2, 1, 20, Accelerating(70, 20, 25, -0.5));
   const Recording a = LoadRecordings(plain.Write()).at(0);
-  const Recording b = LoadRecordings(gz.Write(true)).at(0);
+  const std::string gz_path = gz.Write(true);
+  const Recording b = LoadRecordings(gz_path).at(0);
   ASSERT_EQ(a.tracks[0].points.size(), b.tracks[0].points.size());
   for (std::size_t i = 0; i < a.tracks[0].points.size(); ++i) {
     EXPECT_EQ(a.tracks[0].points[i].x, b.tracks[0].points[i].x);
   }
-  EXPECT_EQ(HighDRecordingMetaPath(gz.Write(true)), (gz.dir() / "07_recordingMeta.csv").string());
+  EXPECT_EQ(HighDRecordingMetaPath(gz_path), (gz.dir() / "07_recordingMeta.csv").string());
 }
 
 // ---- Bad input ------------------------------------------------------------------------------
