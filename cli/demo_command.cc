@@ -17,6 +17,7 @@
 #include "mpdm/common/recording.h"
 #include "mpdm/common/units.h"
 #include "mpdm/evaluation/closed_loop.h"
+#include "mpdm/forward_sim/collision.h"
 #include "mpdm/planner/scene_io.h"
 #include "mpdm/traffic/scenario.h"
 #include "plan_options.h"

@@ -456,31 +456,7 @@ void DemoWriter::Close() { gif_->Close(); }
 
 // ---------------------------------------------------------------------------------------------
 
-const std::vector<std::pair<std::int64_t, std::int64_t>>& CollisionTracker::Update(
-    const World& world) {
-  std::set<std::pair<std::int64_t, std::int64_t>> now;
-  for (const auto& [a, b] : FindCollisions(world)) {
-    const std::int64_t ia = world.vehicle(static_cast<std::size_t>(a)).id;
-    const std::int64_t ib = world.vehicle(static_cast<std::size_t>(b)).id;
-    now.insert({std::min(ia, ib), std::max(ia, ib)});
-  }
-  started_.clear();
-  std::set_difference(now.begin(), now.end(), overlapping_.begin(), overlapping_.end(),
-                      std::back_inserter(started_));
-  overlapping_ = std::move(now);
-  return started_;
-}
-
 // ---------------------------------------------------------------------------------------------
-
-double Percentile(std::vector<double> values, double q) {
-  if (values.empty()) return 0;
-  std::sort(values.begin(), values.end());
-  const double pos = std::clamp(q, 0.0, 1.0) * static_cast<double>(values.size() - 1);
-  const std::size_t lo = static_cast<std::size_t>(std::floor(pos));
-  const std::size_t hi = std::min(lo + 1, values.size() - 1);
-  return values[lo] + (pos - static_cast<double>(lo)) * (values[hi] - values[lo]);
-}
 
 nlohmann::json SummaryJson(const EpisodeMetrics& metrics, const nlohmann::json& extra) {
   nlohmann::json j = ToJson(metrics);

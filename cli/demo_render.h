@@ -18,6 +18,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include "mpdm/common/recording.h"
+#include "mpdm/common/statistics.h"
 #include "mpdm/evaluation/closed_loop.h"
 #include "mpdm/forward_sim/world.h"
 #include "mpdm/planner/planner.h"
@@ -161,23 +162,10 @@ class DemoWriter {
   double render_seconds_ = 0;
 };
 
-// The pairs of vehicle ids whose boxes started to overlap since the previous Update: what
-// TrafficSimulation::new_collisions reports, for a world assembled frame by frame (a replay), to
-// feed EgoMetricsRecorder.
-class CollisionTracker {
- public:
-  const std::vector<std::pair<std::int64_t, std::int64_t>>& Update(const World& world);
-
- private:
-  std::set<std::pair<std::int64_t, std::int64_t>> overlapping_;
-  std::vector<std::pair<std::int64_t, std::int64_t>> started_;
-};
-
 // summary.json: ToJson(metrics) plus the planning p99 and the `extra` fields.
 nlohmann::json SummaryJson(const EpisodeMetrics& metrics, const nlohmann::json& extra);
 // The printed summary: distance, mean speed, lane changes, min TTC, planning mean / p99,
 // collisions.
 void PrintSummary(const EpisodeMetrics& metrics);
-double Percentile(std::vector<double> values, double q);  // q in [0, 1]; 0 for none
 
 }  // namespace mpdm::cli

@@ -231,10 +231,7 @@ TEST(DemoWriter, WritesGifAndEveryNthFrame) {
   std::filesystem::remove_all(dir);
 }
 
-TEST(Summary, PercentileAndJson) {
-  EXPECT_DOUBLE_EQ(Percentile({}, 0.5), 0.0);
-  EXPECT_DOUBLE_EQ(Percentile({3, 1, 2}, 0.5), 2.0);
-  EXPECT_DOUBLE_EQ(Percentile({1, 2}, 1.0), 2.0);
+TEST(Summary, Json) {
   EpisodeMetrics m;
   m.planning_ms = {1, 2, 3};
   const nlohmann::json j = SummaryJson(m, {{"demo", "run"}});

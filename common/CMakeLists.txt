@@ -14,11 +14,13 @@ mpdm_add_library(common
     src/highd.cc
     src/text_input.cc
     src/data_files.cc
+    src/statistics.cc
   DEPS Eigen3::Eigen
   PRIVATE_DEPS ZLIB::ZLIB)
 
 mpdm_add_test(common_geometry_test
   SOURCES src/piecewise_linear_test.cc src/polyline_test.cc src/road_test.cc
+    src/statistics_test.cc
   DEPS mpdm::common)
 mpdm_add_test(common_ngsim_test SOURCES src/ngsim_parser_test.cc DEPS mpdm::common)
 mpdm_add_test(common_data_files_test SOURCES src/data_files_test.cc DEPS mpdm::common)

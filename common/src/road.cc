@@ -108,6 +108,27 @@ Road::Road(std::string location, Polyline reference, std::vector<Lane> lanes)
   }
 }
 
+Road Road::ExtendedDownstream(double metres) const {
+  MPDM_CHECK_ARGUMENT(std::isfinite(metres) && metres >= 0.0, "Road::ExtendedDownstream",
+                      "metres must be finite and non-negative, got " + FormatNumber(metres));
+  double end = 0.0;
+  for (const Lane& lane : lanes_) end = std::max(end, lane.s_end);
+  std::vector<Lane> lanes = lanes_;
+  for (Lane& lane : lanes) {
+    // PiecewiseLinear holds its last sample beyond the end, so offset and width carry on.
+    if (lane.kind == LaneKind::kMain && lane.s_end >= end - 1.0) lane.s_end += metres;
+  }
+  std::vector<Eigen::Vector2d> points = reference_.points();
+  const double length = reference_.length();
+  // The reference must reach the extended lanes even where it stopped short of the lanes' end.
+  const double extra = std::max(end, length) + metres - length;
+  const double heading = reference_.HeadingAt(length);
+  if (extra > 0.0) {
+    points.push_back(points.back() + extra * Eigen::Vector2d(std::cos(heading), std::sin(heading)));
+  }
+  return Road(location_, Polyline(std::move(points)), std::move(lanes));
+}
+
 Road Road::FromSpec(const SyntheticRoadSpec& spec) {
   MPDM_CHECK_ARGUMENT(spec.main_lanes >= 1, "main_lanes",
                       "must be at least 1, got " + std::to_string(spec.main_lanes));

@@ -107,6 +107,27 @@ TEST(RoadTest, LaneCentreCoversTheLaneIncludingBothEnds) {
   EXPECT_THROW(road.LaneCentre(42), std::out_of_range);
 }
 
+TEST(RoadTest, ExtendedDownstreamContinuesTheMainLanesThatReachTheEnd) {
+  SyntheticRoadSpec spec;
+  spec.main_lanes = 2;
+  spec.length = 400.0;
+  spec.extra_lanes = {{LaneKind::kOnRamp, 100.0, 250.0}};
+  const Road road = Road::FromSpec(spec);
+  const Road longer = road.ExtendedDownstream(600.0);
+  EXPECT_NEAR(longer.reference().length(), 1000.0, 1e-9);
+  EXPECT_NEAR(longer.lane(1).s_end, 1000.0, 1e-9);
+  EXPECT_NEAR(longer.lane(2).s_end, 1000.0, 1e-9);
+  EXPECT_NEAR(longer.lane(3).s_end, 250.0, 1e-9);  // the ramp ends where it ended
+  // Beyond the old end the lanes keep their offsets: a point 3.66 m right of lane 1's centre at
+  // s = 900 m is in lane 2.
+  const double d1 = road.lane(1).centre_offset(399.0);
+  EXPECT_EQ(longer.LaneAt(900.0, d1), 1);
+  EXPECT_EQ(longer.LaneAt(900.0, d1 - 3.66), 2);
+  EXPECT_FALSE(road.LaneAt(900.0, d1).has_value());
+  EXPECT_THROW(road.ExtendedDownstream(-1.0), std::invalid_argument);
+  EXPECT_NEAR(road.ExtendedDownstream(0.0).lane(1).s_end, 400.0, 1e-9);
+}
+
 TEST(RoadTest, NeighboursAtTheRoadEdges) {
   const Road road = Road::FromSpec(SyntheticRoadSpec{});
   EXPECT_EQ(road.LeftOf(1, 100.0), std::nullopt);

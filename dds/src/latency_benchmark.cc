@@ -17,6 +17,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "mpdm/common/statistics.h"
 #include "mpdm/dds/entities.h"
 #include "mpdm/dds/nodes.h"
 #include "mpdm/dds/topics.h"
@@ -27,13 +28,6 @@ namespace {
 
 double NowS() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const auto i = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5);
-  return v[std::min(i, v.size() - 1)];
 }
 
 void BM_EndToEnd(benchmark::State& state, const char* model) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <optional>
 
@@ -166,6 +167,21 @@ bool AtFault(const World& world, std::size_t a, std::size_t b) {
   if (o.s > e.s) return true;
   const double towards = (o.d - e.d) * e.v_lat;
   return towards > 0 && std::abs(e.v_lat) > kAtFaultLateralSpeed;
+}
+
+const std::vector<std::pair<std::int64_t, std::int64_t>>& CollisionTracker::Update(
+    const World& world) {
+  std::set<std::pair<std::int64_t, std::int64_t>> now;
+  for (const auto& [a, b] : FindCollisions(world)) {
+    const std::int64_t ia = world.vehicle(static_cast<std::size_t>(a)).id;
+    const std::int64_t ib = world.vehicle(static_cast<std::size_t>(b)).id;
+    now.insert({std::min(ia, ib), std::max(ia, ib)});
+  }
+  started_.clear();
+  std::set_difference(now.begin(), now.end(), overlapping_.begin(), overlapping_.end(),
+                      std::back_inserter(started_));
+  overlapping_ = std::move(now);
+  return started_;
 }
 
 }  // namespace mpdm

@@ -92,6 +92,13 @@ class Road {
   // Lane centre as a Cartesian polyline over [s_begin, s_end], sampled every `step` m.
   Polyline LaneCentre(int lane_id, double step = 5.0) const;
 
+  // A copy whose reference line runs `metres` further on along its last heading, with every main
+  // lane that reaches the end of the road (within 1 m of the last lane end) continued to the new
+  // end at its last width and offset. Ramps and lanes ending earlier stay as they are. For closed
+  // loops on a recorded section: the ego and the planner's rollouts drive on past the section.
+  // Precondition: metres >= 0 and finite (std::invalid_argument).
+  Road ExtendedDownstream(double metres) const;
+
  private:
   std::string location_;
   Polyline reference_;

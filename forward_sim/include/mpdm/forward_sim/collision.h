@@ -2,6 +2,8 @@
 // Collision and safety queries on a world: oriented-box overlap (separating axis test), the
 // colliding pairs of a scene, time-to-collision and gaps for rewards.
 
+#include <cstdint>
+#include <set>
 #include <utility>
 #include <vector>
 
@@ -29,6 +31,18 @@ std::vector<std::pair<int, int>> FindCollisions(const World& world);
 // is not a's fault. Used by the planner's rollouts (a collision the ego does not cause must not
 // make every candidate unsafe) and by the closed-loop metrics alike.
 bool AtFault(const World& world, std::size_t a, std::size_t b);
+
+// The pairs of vehicle ids (smaller first) whose boxes started to overlap since the previous
+// Update: a contact is counted once, when it begins, for a world assembled frame by frame (a
+// replay, a recorded closed loop) as TrafficSimulation counts its own.
+class CollisionTracker {
+ public:
+  const std::vector<std::pair<std::int64_t, std::int64_t>>& Update(const World& world);
+
+ private:
+  std::set<std::pair<std::int64_t, std::int64_t>> overlapping_;
+  std::vector<std::pair<std::int64_t, std::int64_t>> started_;
+};
 
 // Time until vehicle i reaches its leader in its own lane (and in the lane it reaches into)
 // at the current speeds: gap / closing speed; +infinity when not closing or no leader.
