@@ -11,6 +11,7 @@
 #include "command.h"
 #include "mpdm/common/error.h"
 #include "mpdm/evaluation/closed_loop.h"
+#include "mpdm/evaluation/recorded_closed_loop.h"
 #include "plan_options.h"
 #include "progress.h"
 
@@ -58,6 +59,104 @@ void PrintSummary(const ClosedLoopSummary& s) {
       Ttc(s.min_ttc).c_str(), Ttc(s.min_ttc_p5).c_str(), s.ego_hard_brakes_per_min,
       s.others_hard_brakes_per_min, s.mean_speed, s.lane_changes_per_min, s.rms_jerk,
       s.planning_ms_mean, s.planning_ms_p99, s.fallbacks, s.no_safe_policy);
+  char progress[32] = "-";
+  if (std::isfinite(s.progress_ratio))
+    std::snprintf(progress, sizeof progress, "%.3f", s.progress_ratio);
+  std::printf(
+      "score %.3f   progress ratio %s   time with TTC < 0.95 s %.2f %%   comfortable "
+      "episodes %.1f %%\n",
+      s.score, progress, 100.0 * s.ttc_below_share, 100.0 * s.comfortable_share);
+}
+
+// Every k-th of `all`, k = size / n (n = 0: all), so that a sample spreads over the recording.
+std::vector<RecordedEpisode> Spread(std::vector<RecordedEpisode> all, long n) {
+  if (n <= 0 || static_cast<std::size_t>(n) >= all.size()) return all;
+  std::vector<RecordedEpisode> out;
+  for (long k = 0; k < n; ++k) {
+    out.push_back(all[static_cast<std::size_t>(k) * all.size() / static_cast<std::size_t>(n)]);
+  }
+  return out;
+}
+
+RecordedClosedLoopOptions RecordedOptions(const ParsedArgs& args) {
+  RecordedClosedLoopOptions o;
+  const std::string ego = args.Get("--ego");
+  o.ego = ego == "rule" || ego == "human" ? ego : "mpdm";
+  if (o.ego == "mpdm") o.predictor = ego == "oracle" ? "oracle" : ResolvePredictor(ego);
+  o.label = ego == "rule" ? "rule (IDM+MOBIL)" : o.ego == "human" ? "human (log)" : "mpdm+" + ego;
+  o.planner = PlannerConfigFromArgs(args);
+  if (args.Has("--desired-speed")) o.desired_speed = args.GetDouble("--desired-speed");
+  const auto agents = ParseAgentMode(args.Get("--agents"));
+  if (!agents)
+    throw UsageError("--agents: expected log or reactive, got '" + args.Get("--agents") + "'");
+  o.agents = *agents;
+  try {
+    Validate(o);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  return o;
+}
+
+// `mpdm closed-loop --recording FILE...`: episodes on recorded traffic.
+std::vector<EpisodeMetrics> RunRecorded(const ParsedArgs& args, const Shard& shard,
+                                        std::ofstream& out) {
+  const RecordedClosedLoopOptions o = RecordedOptions(args);
+  const auto set = ParseEpisodeSet(args.Get("--episode-set"));
+  if (!set) {
+    throw UsageError("--episode-set: expected all or cut-in, got '" + args.Get("--episode-set") +
+                     "'");
+  }
+  const long per_recording = args.GetInt("--per-recording");
+  if (per_recording < 0) throw UsageError("--per-recording must be 0 (all) or more");
+  std::vector<Recording> recordings;
+  std::vector<std::vector<LaneCrossing>> crossings;
+  std::vector<RecordedEpisode> episodes;
+  for (const std::string& file : args.GetAll("--recording")) {
+    for (Recording& rec : LoadRecordings(file)) {
+      crossings.push_back(FindLaneCrossings(rec));
+      recordings.push_back(std::move(rec));
+    }
+  }
+  // --per-recording spreads over each recording (they come in recording order).
+  std::vector<RecordedEpisode> found = FindRecordedEpisodes(recordings, crossings, {.set = *set});
+  for (std::size_t r = 0; r < recordings.size(); ++r) {
+    std::vector<RecordedEpisode> of_r;
+    std::copy_if(found.begin(), found.end(), std::back_inserter(of_r),
+                 [&](const RecordedEpisode& e) { return e.recording == r; });
+    for (const RecordedEpisode& e : Spread(std::move(of_r), per_recording)) episodes.push_back(e);
+  }
+  std::vector<std::size_t> mine;
+  for (std::size_t k = 0; k < episodes.size(); ++k) {
+    if (static_cast<int>(k % static_cast<std::size_t>(shard.count)) == shard.index)
+      mine.push_back(k);
+  }
+  std::fprintf(stderr,
+               "closed-loop: %zu %s episodes on %zu recordings, %s agents; this shard runs %zu\n",
+               episodes.size(), ToString(*set), recordings.size(), ToString(o.agents), mine.size());
+  std::vector<EpisodeMetrics> results;
+  Progress progress("closed-loop " + o.label, static_cast<double>(mine.size()), "episodes");
+  int done = 0, collisions = 0;
+  for (const std::size_t k : mine) {
+    EpisodeMetrics m =
+        RunRecordedEpisode(recordings, crossings, episodes[k], o, static_cast<int>(k));
+    collisions += m.at_fault_collisions;
+    if (out.is_open()) out << ToJson(m).dump() << "\n" << std::flush;
+    results.push_back(std::move(m));
+    progress.Update(++done, "at-fault collisions " + std::to_string(collisions));
+  }
+  progress.Finish();
+  return results;
+}
+
+// --episodes-out, open (not open without the option): one JSON line per episode, for --merge.
+std::ofstream EpisodesOut(const ParsedArgs& args) {
+  std::ofstream out;
+  if (args.Has("--episodes-out")) {
+    out.open(args.Get("--episodes-out"));
+    if (!out) throw FileError(args.Get("--episodes-out"), 0, "cannot write");
+  }
+  return out;
 }
 
 int RunClosedLoop(const ParsedArgs& args) {
@@ -76,6 +175,9 @@ int RunClosedLoop(const ParsedArgs& args) {
         }
       }
     }
+  } else if (args.Has("--recording")) {
+    std::ofstream out = EpisodesOut(args);
+    episodes = RunRecorded(args, ParseShard(args.Get("--shard")), out);
   } else {
     ClosedLoopOptions o;
     const std::string ego = args.Get("--ego");
@@ -94,11 +196,7 @@ int RunClosedLoop(const ParsedArgs& args) {
     for (int k = 0; k < n; ++k) {
       if (k % shard.count == shard.index) mine.push_back(k);
     }
-    std::ofstream out;
-    if (args.Has("--episodes-out")) {
-      out.open(args.Get("--episodes-out"));
-      if (!out) throw FileError(args.Get("--episodes-out"), 0, "cannot write");
-    }
+    std::ofstream out = EpisodesOut(args);
     Progress progress("closed-loop " + o.label, static_cast<double>(mine.size()), "episodes");
     int done = 0, collisions = 0;
     for (const int k : mine) {
@@ -118,9 +216,14 @@ int RunClosedLoop(const ParsedArgs& args) {
     const long limit = args.Has("--episodes") ? args.GetInt("--episodes") : -1;
     const std::vector<std::string> keep =
         args.Has("--scenario") ? Scenarios(args.Get("--scenario")) : std::vector<std::string>{};
+    // A recorded road's name selects both its driving directions ("highd-01": highd-01/1, /2).
+    const auto kept = [&](const std::string& scenario) {
+      return keep.empty() || std::any_of(keep.begin(), keep.end(), [&](const std::string& k) {
+               return scenario == k || scenario.starts_with(k + "/");
+             });
+    };
     std::erase_if(episodes, [&](const EpisodeMetrics& e) {
-      return (limit >= 0 && e.episode >= limit) ||
-             (!keep.empty() && std::find(keep.begin(), keep.end(), e.scenario) == keep.end());
+      return (limit >= 0 && e.episode >= limit) || !kept(e.scenario);
     });
   }
   if (episodes.empty()) throw UsageError("no episodes (this shard or selection is empty)");
@@ -147,8 +250,8 @@ void RegisterClosedLoopCommand(Registry& registry) {
        .help = "episode k uses traffic seed S*1000+k",
        .default_value = "1"},
       {.name = "--ego",
-       .value_name = "vbin|vlstm|cv|rule|FILE",
-       .help = "MPDM with that predictor, or the rule-based IDM+MOBIL ego",
+       .value_name = "vbin|vlstm|slstm|clstm|simp|cv|oracle|rule|human|FILE",
+       .help = "MPDM with that predictor (oracle, human: recorded only), the rule ego, the log",
        .default_value = "vbin"},
       {.name = "--seconds",
        .value_name = "S",
@@ -168,7 +271,23 @@ void RegisterClosedLoopCommand(Registry& registry) {
        .value_name = "FILE.jsonl",
        .help = "summarise episode files of shards instead of running",
        .repeatable = true},
-      {.name = "--json", .help = "machine-readable summary"}};
+      {.name = "--json", .help = "machine-readable summary"},
+      {.name = "--recording",
+       .value_name = "FILE",
+       .help = "drive on recorded traffic (highD tracks file or NGSIM file) instead of generated",
+       .repeatable = true},
+      {.name = "--agents",
+       .value_name = "log|reactive",
+       .help = "recorded: the other vehicles replay the log or react (IDM) to the ego",
+       .default_value = "reactive"},
+      {.name = "--episode-set",
+       .value_name = "all|cut-in",
+       .help = "recorded: every vehicle with 8 s of track, or those a neighbour cuts in front of",
+       .default_value = "all"},
+      {.name = "--per-recording",
+       .value_name = "N",
+       .help = "recorded: at most N episodes per recorded road, spread evenly (0: all)",
+       .default_value = "0"}};
   AddPlannerOptions(options);
   registry.Add(
       {.path = {"closed-loop"},
@@ -179,7 +298,16 @@ void RegisterClosedLoopCommand(Registry& registry) {
            "nearest s = 150 m becomes the ego and is driven for --seconds by MPDM\n"
            "(re-planning at 10 Hz, 80 ms deadline) or by the rule-based IDM+MOBIL driver.\n"
            "Reported: collisions (total, at fault), minimum TTC, hard brakes of the ego\n"
-           "and of its followers, mean speed, lane changes, RMS jerk, planning time.",
+           "and of its followers, mean speed, lane changes, RMS jerk, planning time, and a\n"
+           "nuPlan-style score (docs/planning.md).\n"
+           "\n"
+           "With --recording FILE (repeatable; highD or NGSIM): one episode per recorded\n"
+           "vehicle (--episode-set), in file, road and track order. The ego takes the vehicle\n"
+           "over after its first 2 s and drives until its recorded track ends, on the road\n"
+           "extended by 1 km past the section; the others replay the log or react to the ego\n"
+           "(--agents). --ego oracle gives MPDM each neighbour's recorded next maneuver;\n"
+           "--ego human scores the log itself. Progress is measured against the human.\n"
+           "--episodes, --seed and --seconds apply to generated traffic only.",
        .options = options,
        .run = RunClosedLoop});
 }

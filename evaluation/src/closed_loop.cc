@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "mpdm/common/error.h"
+#include "mpdm/common/statistics.h"
 #include "mpdm/common/units.h"
 #include "mpdm/forward_sim/collision.h"
 #include "mpdm/traffic/human_driver.h"
@@ -19,23 +20,14 @@ namespace {
 
 constexpr double kDt = kNgsimFrameSeconds;
 
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double pos = q * static_cast<double>(v.size() - 1);
-  const std::size_t lo = static_cast<std::size_t>(std::floor(pos));
-  const std::size_t hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
-}
+}  // namespace
 
-HumanDriverParams RuleEgoParams(double desired_speed) {
+std::unique_ptr<Driver> MakeRuleEgo(double desired_speed) {
   HumanDriverParams p;
   p.policy.idm.v0 = desired_speed;
   p.wander_amplitude_m = 0.0;
-  return p;
+  return std::make_unique<HumanDriver>(p, HumanRoute{});
 }
-
-}  // namespace
 
 void Validate(const ClosedLoopOptions& o) {
   CheckArgument(o.ego == "mpdm" || o.ego == "rule", "ClosedLoopOptions::ego",
@@ -66,6 +58,32 @@ struct PlannerEgoDriver::State {
   std::unique_ptr<Driver> executing;
   std::shared_ptr<PlanningStats> stats = std::make_shared<PlanningStats>();
   double last_t = -1;
+
+  // What a tracker would report: everyone within sensing range, with up to 2 s of history.
+  PlanningInput Track(const World& world, std::size_t self, double t) {
+    const World::Vehicle& ego = world.vehicle(self);
+    std::set<std::int64_t> seen;
+    PlanningInput in;
+    in.stamp = t;
+    in.desired_speed = desired_speed;
+    in.route = route;
+    for (std::size_t i = 0; i < world.size(); ++i) {
+      const World::Vehicle& v = world.vehicle(i);
+      if (i != self && std::abs(v.pose.s - ego.pose.s) > sensing_range) continue;
+      seen.insert(v.id);
+      std::deque<VehicleState>& h = history[v.id];
+      h.push_back(v.state);
+      if (h.size() > static_cast<std::size_t>(kHistoryFrames)) h.pop_front();
+      TrackedVehicle tracked{v.id, v.shape, {h.begin(), h.end()}};
+      if (i == self) {
+        in.ego = std::move(tracked);
+      } else {
+        in.vehicles.push_back(std::move(tracked));
+      }
+    }
+    std::erase_if(history, [&](const auto& kv) { return !seen.contains(kv.first); });
+    return in;
+  }
 };
 
 PlannerEgoDriver::PlannerEgoDriver(std::unique_ptr<MpdmPlanner> planner, const Road* road,
@@ -89,6 +107,10 @@ std::unique_ptr<Driver> PlannerEgoDriver::Clone() const {
   throw std::logic_error("PlannerEgoDriver owns its planner and is not cloned");
 }
 
+void PlannerEgoDriver::Observe(const World& world, std::size_t self) {
+  state_->Track(world, self, state_->last_t);
+}
+
 const Decision* PlannerEgoDriver::last_decision() const {
   return state_->decision ? &*state_->decision : nullptr;
 }
@@ -98,28 +120,8 @@ Control PlannerEgoDriver::Act(const World& world, std::size_t self, double t) {
   State& st = *state_;
   if (t > st.last_t) {
     st.last_t = t;
-    // What a tracker would report: everyone within sensing range, with up to 2 s of history.
     const World::Vehicle& ego = world.vehicle(self);
-    std::set<std::int64_t> seen;
-    PlanningInput in;
-    in.stamp = t;
-    in.desired_speed = st.desired_speed;
-    in.route = st.route;
-    for (std::size_t i = 0; i < world.size(); ++i) {
-      const World::Vehicle& v = world.vehicle(i);
-      if (i != self && std::abs(v.pose.s - ego.pose.s) > st.sensing_range) continue;
-      seen.insert(v.id);
-      std::deque<VehicleState>& h = st.history[v.id];
-      h.push_back(v.state);
-      if (h.size() > static_cast<std::size_t>(kHistoryFrames)) h.pop_front();
-      TrackedVehicle tracked{v.id, v.shape, {h.begin(), h.end()}};
-      if (i == self) {
-        in.ego = std::move(tracked);
-      } else {
-        in.vehicles.push_back(std::move(tracked));
-      }
-    }
-    std::erase_if(st.history, [&](const auto& kv) { return !seen.contains(kv.first); });
+    PlanningInput in = st.Track(world, self, t);
     if (st.decision) in.previous = PreviousDecision{st.decision->policy, st.decision->target_lane};
 
     Decision d;
@@ -203,7 +205,14 @@ bool EgoMetricsRecorder::Observe(
   const bool braking = e.state.accel < -hard_brake_;
   if (braking && !braking_) ++m_.ego_hard_brakes;
   braking_ = braking;
-  m_.min_ttc = std::min(m_.min_ttc, TimeToCollision(w, ego));
+  const double ttc = TimeToCollision(w, ego);
+  m_.min_ttc = std::min(m_.min_ttc, ttc);
+  ttc_below_steps_ += ttc < kTtcBound ? 1 : 0;
+  const double lat_accel = e.state.speed * e.state.speed * e.state.curvature;
+  const bool comfortable = e.state.accel >= kComfortMinLongAccel &&
+                           e.state.accel <= kComfortMaxLongAccel &&
+                           std::abs(lat_accel) <= kComfortMaxLatAccel;
+  uncomfortable_steps_ += comfortable ? 0 : 1;
   std::vector<std::int64_t> now_braking;
   for (const int l : {e.pose.lane_id, e.pose.other_lane_id}) {
     if (l == 0) continue;
@@ -244,6 +253,30 @@ void EgoMetricsRecorder::Finish(EpisodeMetrics& m) const {
   m.others_hard_brakes = m_.others_hard_brakes;
   m.lane_changes = m_.lane_changes;
   m.rms_jerk = steps_ > 0 ? std::sqrt(jerk2_ / static_cast<double>(steps_)) : 0.0;
+  m.ttc_below_s = static_cast<double>(ttc_below_steps_) * kDt;
+  m.uncomfortable_s = static_cast<double>(uncomfortable_steps_) * kDt;
+  m.score = EpisodeScore(m);
+}
+
+double EpisodeScore(const EpisodeMetrics& m) {
+  const bool has_reference = std::isfinite(m.progress_ratio);
+  if (m.at_fault_collisions > 0) return 0.0;
+  if (has_reference && m.progress_ratio < 0.2) return 0.0;
+  double weighted =
+      5.0 * (m.ttc_below_s > 0 ? 0.0 : 1.0) + 2.0 * (m.uncomfortable_s > 0 ? 0.0 : 1.0);
+  double weights = 7.0;
+  if (has_reference) {
+    weighted += 5.0 * std::min(1.0, m.progress_ratio);
+    weights += 5.0;
+  }
+  return weighted / weights;
+}
+
+void SetReference(EpisodeMetrics& m, double reference_distance_m) {
+  m.reference_distance_m = reference_distance_m;
+  m.progress_ratio = reference_distance_m > 0 ? m.distance_m / reference_distance_m
+                                              : std::numeric_limits<double>::quiet_NaN();
+  m.score = EpisodeScore(m);
 }
 
 void AddPlanningStats(const PlanningStats& stats, EpisodeMetrics& m) {
@@ -274,8 +307,7 @@ EpisodeMetrics RunEpisode(const ClosedLoopOptions& o, int k, const FrameCallback
   PlannerEgoDriver* planner_ego = nullptr;  // valid while the ego is on the road
   std::shared_ptr<const PlanningStats> stats;
   if (o.ego == "rule") {
-    traffic.SetDriver(
-        m.ego_id, std::make_unique<HumanDriver>(RuleEgoParams(start.desired_speed), HumanRoute{}));
+    traffic.SetDriver(m.ego_id, MakeRuleEgo(start.desired_speed));
   } else {
     auto planner = std::make_unique<MpdmPlanner>(o.planner, LoadBehaviorPredictor(o.predictor));
     auto driver =
@@ -309,7 +341,9 @@ ClosedLoopSummary Summarize(const std::vector<EpisodeMetrics>& episodes) {
   if (episodes.empty()) return s;
   std::set<std::string> scenarios, egos;
   double seconds = 0, distance = 0, jerk2 = 0, steps = 0;
-  double ego_brakes = 0, other_brakes = 0, changes = 0;
+  double ego_brakes = 0, other_brakes = 0, changes = 0, ttc_below = 0, comfortable = 0;
+  double progress = 0, score = 0;
+  int with_reference = 0;
   std::vector<double> ttc, planning;
   s.min_ttc = std::numeric_limits<double>::infinity();
   for (const EpisodeMetrics& e : episodes) {
@@ -328,6 +362,13 @@ ClosedLoopSummary Summarize(const std::vector<EpisodeMetrics>& episodes) {
     ego_brakes += e.ego_hard_brakes;
     other_brakes += e.others_hard_brakes;
     changes += e.lane_changes;
+    ttc_below += e.ttc_below_s;
+    comfortable += e.uncomfortable_s > 0 ? 0 : 1;
+    score += e.score;
+    if (std::isfinite(e.progress_ratio)) {
+      progress += e.progress_ratio;
+      ++with_reference;
+    }
     s.fallbacks += e.fallbacks;
     s.no_safe_policy += e.no_safe_policy;
     s.deadline_hits += e.deadline_hits;
@@ -350,6 +391,10 @@ ClosedLoopSummary Summarize(const std::vector<EpisodeMetrics>& episodes) {
   s.mean_speed = seconds > 0 ? distance / seconds : 0.0;
   s.rms_jerk = steps > 0 ? std::sqrt(jerk2 / steps) : 0.0;
   s.min_ttc_p5 = Percentile(ttc, 0.05);
+  s.ttc_below_share = seconds > 0 ? ttc_below / seconds : 0.0;
+  s.comfortable_share = comfortable / static_cast<double>(s.episodes);
+  s.score = score / static_cast<double>(s.episodes);
+  if (with_reference > 0) s.progress_ratio = progress / with_reference;
   if (!planning.empty()) {
     double sum = 0;
     for (const double v : planning) sum += v;
@@ -363,6 +408,11 @@ namespace {
 nlohmann::json Finite(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 double FromFinite(const nlohmann::json& j) {
   return j.is_null() ? std::numeric_limits<double>::infinity() : j.get<double>();
+}
+// Quantities that may not exist (no reference): null or absent reads as NaN.
+double NanIfNull(const nlohmann::json& j, const char* key) {
+  return !j.contains(key) || j.at(key).is_null() ? std::numeric_limits<double>::quiet_NaN()
+                                                 : j.at(key).get<double>();
 }
 }  // namespace
 
@@ -382,6 +432,11 @@ nlohmann::json ToJson(const EpisodeMetrics& m) {
           {"mean_speed", m.mean_speed},
           {"lane_changes", m.lane_changes},
           {"rms_jerk", m.rms_jerk},
+          {"ttc_below_0_95_s", m.ttc_below_s},
+          {"uncomfortable_s", m.uncomfortable_s},
+          {"reference_distance_m", Finite(m.reference_distance_m)},
+          {"progress_ratio", Finite(m.progress_ratio)},
+          {"score", m.score},
           {"cycles", m.cycles},
           {"fallbacks", m.fallbacks},
           {"no_safe_policy_cycles", m.no_safe_policy},
@@ -409,6 +464,12 @@ EpisodeMetrics EpisodeMetricsFromJson(const nlohmann::json& j) {
     m.mean_speed = j.at("mean_speed").get<double>();
     m.lane_changes = j.at("lane_changes").get<int>();
     m.rms_jerk = j.at("rms_jerk").get<double>();
+    // Absent in files of earlier versions (before the nuPlan-style metrics).
+    m.ttc_below_s = j.value("ttc_below_0_95_s", 0.0);
+    m.uncomfortable_s = j.value("uncomfortable_s", 0.0);
+    m.reference_distance_m = NanIfNull(j, "reference_distance_m");
+    m.progress_ratio = NanIfNull(j, "progress_ratio");
+    m.score = j.contains("score") ? j.at("score").get<double>() : EpisodeScore(m);
     m.cycles = j.at("cycles").get<int>();
     m.fallbacks = j.at("fallbacks").get<int>();
     // Absent in files of earlier versions (which braked in lane instead: counted as fallbacks).
@@ -438,6 +499,10 @@ nlohmann::json ToJson(const ClosedLoopSummary& s) {
           {"mean_speed", s.mean_speed},
           {"lane_changes_per_min", s.lane_changes_per_min},
           {"rms_jerk", s.rms_jerk},
+          {"ttc_below_0_95_share", s.ttc_below_share},
+          {"comfortable_share", s.comfortable_share},
+          {"progress_ratio", Finite(s.progress_ratio)},
+          {"score", s.score},
           {"planning_ms_mean", s.planning_ms_mean},
           {"planning_ms_p99", s.planning_ms_p99},
           {"planning_ms_max", s.planning_ms_max},

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -42,6 +43,18 @@ struct ClosedLoopOptions {
 // Throws std::invalid_argument naming the bad field.
 void Validate(const ClosedLoopOptions& options);
 
+// The rule-based ego: the traffic's human-driver model (IDM + MOBIL) with nominal parameters, no
+// lateral wander, cruising at `desired_speed`.
+std::unique_ptr<Driver> MakeRuleEgo(double desired_speed);
+
+// nuPlan's closed-loop bounds (nuplan-devkit, ego_is_comfortable and time_to_collision_within_
+// bound): TTC to a leader below 0.95 s is unsafe; comfortable is a longitudinal acceleration in
+// [-4.05, 2.40] m/s^2 and a lateral one of at most 4.89 m/s^2 in magnitude.
+inline constexpr double kTtcBound = 0.95;
+inline constexpr double kComfortMinLongAccel = -4.05;
+inline constexpr double kComfortMaxLongAccel = 2.40;
+inline constexpr double kComfortMaxLatAccel = 4.89;
+
 struct EpisodeMetrics {
   std::string scenario, ego;
   int episode = 0;
@@ -57,11 +70,30 @@ struct EpisodeMetrics {
   double mean_speed = 0;        // m/s
   int lane_changes = 0;         // completed changes between lanes
   double rms_jerk = 0;          // m/s^3
+  double ttc_below_s = 0;       // s with the TTC to a leader below kTtcBound
+  double uncomfortable_s = 0;   // s outside the comfort bounds above
+  // The recorded human's distance along the road over the same time (recorded episodes), and
+  // distance_m over it; NaN where there is no human to compare with (generated traffic).
+  double reference_distance_m = std::numeric_limits<double>::quiet_NaN();
+  double progress_ratio = std::numeric_limits<double>::quiet_NaN();
+  double score = 0;  // EpisodeScore
   int cycles = 0, fallbacks = 0, deadline_hits = 0;
   int no_safe_policy = 0;  // cycles where no candidate was safe (the least-bad one was taken)
   double planning_ms_mean = 0, planning_ms_max = 0;
   std::vector<double> planning_ms;  // every cycle (for percentiles when merging)
 };
+
+// One episode's score in [0, 1], in the manner of nuPlan's closed-loop score: multipliers (0 on
+// an at-fault collision; 0 when a progress ratio exists and is below 0.2, nuPlan's "making
+// progress") times the weighted mean of TTC within bound (1 if ttc_below_s is 0, weight 5),
+// progress (min(1, progress_ratio), weight 5, left out where there is no reference) and comfort
+// (1 if uncomfortable_s is 0, weight 2). nuPlan's speed-limit, drivable-area and direction terms
+// are left out: the recordings give no speed limit the ego could be held to, and the ego cannot
+// leave the lanes or turn round.
+double EpisodeScore(const EpisodeMetrics& m);
+
+// Sets m.reference_distance_m, m.progress_ratio (NaN for a non-positive reference) and m.score.
+void SetReference(EpisodeMetrics& m, double reference_distance_m);
 
 // What the renderer of a demo needs at each 0.1 s step.
 struct ClosedLoopFrame {
@@ -95,7 +127,8 @@ class EgoMetricsRecorder {
   bool Observe(const World& world,
                const std::vector<std::pair<std::int64_t, std::int64_t>>& new_collisions);
   // Fills the driving fields of `m` (duration, distance, speed, collisions, TTC, brakes, lane
-  // changes, jerk).
+  // changes, jerk, time below the TTC bound and outside the comfort bounds) and the score
+  // without a progress reference (SetReference adds one).
   void Finish(EpisodeMetrics& m) const;
 
  private:
@@ -107,6 +140,7 @@ class EgoMetricsRecorder {
   std::vector<std::int64_t> followers_braking_;
   int lane_ = 0;
   long steps_ = 0;
+  long ttc_below_steps_ = 0, uncomfortable_steps_ = 0;
 };
 
 // Runs episode `k`. Throws SimulationError / PlanningInputError on a broken simulation (named).
@@ -124,7 +158,13 @@ struct ClosedLoopSummary {
   double ego_hard_brakes_per_min = 0, others_hard_brakes_per_min = 0;
   double mean_speed = 0;  // distance-weighted: total distance / total time
   double lane_changes_per_min = 0;
-  double rms_jerk = 0;  // over all steps
+  double rms_jerk = 0;           // over all steps
+  double ttc_below_share = 0;    // of the driving time, TTC below kTtcBound
+  double comfortable_share = 0;  // of the episodes, never outside the comfort bounds
+  // Mean over the episodes that have a reference (NaN: none has); distance-weighted would let
+  // the long episodes decide.
+  double progress_ratio = std::numeric_limits<double>::quiet_NaN();
+  double score = 0;  // mean EpisodeScore
   double planning_ms_mean = 0, planning_ms_p99 = 0, planning_ms_max = 0;
   int fallbacks = 0, deadline_hits = 0, cycles = 0, no_safe_policy = 0;
 };
@@ -161,6 +201,11 @@ class PlannerEgoDriver : public Driver {
   Control Act(const World& world, std::size_t self, double t) override;
   std::unique_ptr<Driver> Clone() const override;
   std::string name() const override { return "mpdm"; }
+
+  // Records the scene into the histories without planning: a tracker running before the planner
+  // takes over (a recorded ego's first 2 s), so the first cycle sees full histories. Call once
+  // per 0.1 s frame, before the first Act.
+  void Observe(const World& world, std::size_t self);
 
   const Decision* last_decision() const;
   std::shared_ptr<const PlanningStats> stats() const;
