@@ -15,6 +15,13 @@ if(TARGET mpdm_prediction)
     LABELS integration)
 endif()
 
+if(TARGET mpdm_evaluation)
+  mpdm_add_test(closed_loop_integration_test
+    SOURCES closed_loop_integration_test.cc
+    DEPS mpdm::evaluation mpdm_test_support
+    LABELS integration)
+endif()
+
 mpdm_add_test(calibration_integration_test
   SOURCES calibration_integration_test.cc
   DEPS mpdm::traffic mpdm_test_support

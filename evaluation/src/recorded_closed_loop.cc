@@ -151,6 +151,13 @@ TrackPoint LogPoint(const Track& t, std::int32_t frame) {
   return p;
 }
 
+// The agent's speed: the log's plus its deviation, never reversing. Recorded speeds of stopped
+// vehicles can be slightly negative (noise); without deviation the log's value stays as it is,
+// so that an undisturbed agent is exactly the recorded vehicle.
+double AgentSpeed(double log_speed, double dv) {
+  return dv == 0.0 ? log_speed : std::max(0.0, log_speed + dv);
+}
+
 // Bounded below by full braking: beyond it IDM's answers all mean the same.
 double Bounded(double idm) { return std::max(idm, -9.0); }
 
@@ -160,7 +167,7 @@ World::Vehicle RecordedTraffic::VehicleOf(const Agent& a) const {
   const Track& t = recording_->tracks[a.track];
   TrackPoint p = LogPoint(t, frame_);
   p.x += a.ds;
-  p.vx = std::max(0.0, p.vx + a.dv);
+  p.vx = AgentSpeed(p.vx, a.dv);
   p.ax += a.da;
   World::Vehicle v;
   v.id = t.vehicle_id;
@@ -191,7 +198,7 @@ void RecordedTraffic::Step(const World& world) {
     CheckArgument(i >= 0, "RecordedTraffic::Step",
                   "the world lacks agent " + std::to_string(t.vehicle_id));
     const TrackPoint p = LogPoint(t, frame_);
-    const double v = std::max(0.0, p.vx + a.dv);
+    const double v = AgentSpeed(p.vx, a.dv);
     const double now = Bounded(IdmOnLeader(params_.idm, world, static_cast<std::size_t>(i), v));
     const int j = log->IndexOf(t.vehicle_id);
     const double then =
@@ -204,7 +211,7 @@ void RecordedTraffic::Step(const World& world) {
     const double da = std::min(0.0, now - then) + recover;
     // No reversing: the deviation cannot take the speed below zero.
     const TrackPoint q = LogPoint(t, next);
-    const double dv = std::max(a.dv + da * kDt, -q.vx);
+    const double dv = std::max(a.dv + da * kDt, -std::max(q.vx, 0.0));
     a.ds += 0.5 * (a.dv + dv) * kDt;
     a.da = (dv - a.dv) / kDt;
     a.dv = dv;
