@@ -53,6 +53,23 @@ double IdmAcceleration(const IdmParams& p, double v, double gap, double v_lead) 
   return p.a * (free_term - ratio * ratio);
 }
 
+double AccAcceleration(const IdmParams& p, double v, double gap, double v_lead, double a_lead,
+                       double coolness) {
+  const double a_idm = IdmAcceleration(p, v, gap, v_lead);
+  if (coolness <= 0.0 || !std::isfinite(gap) || gap <= 0.0) return a_idm;
+  const double a_l = std::min(a_lead, p.a);
+  const double dv = v - v_lead;
+  double a_cah;
+  const double denominator = v_lead * v_lead - 2.0 * gap * a_l;
+  if (v_lead * dv <= -2.0 * gap * a_l && denominator > 1e-9) {
+    a_cah = v * v * a_l / denominator;
+  } else {
+    a_cah = a_l - (dv > 0.0 ? dv * dv / (2.0 * gap) : 0.0);
+  }
+  if (a_idm >= a_cah) return a_idm;
+  return (1.0 - coolness) * a_idm + coolness * (a_cah + p.b * std::tanh((a_idm - a_cah) / p.b));
+}
+
 double IdmEquilibriumGap(const IdmParams& p, double v) {
   if (!(std::isfinite(v) && v >= 0.0 && v < p.v0)) {
     MPDM_CHECK_ARGUMENT(

@@ -157,5 +157,32 @@ TEST(IdmTest, PlatoonSettlesToTheEquilibriumGapOfTheLeadersSpeed) {
   }
 }
 
+// Reference values from an independent transcription of Kesting, Treiber and Helbing (2010),
+// eqs. 3-5, with the default IdmParams (a = 1, b = 1.5).
+TEST(AccTest, CapsIdmsOverreactionToAHarmlessCutIn) {
+  const IdmParams p;
+  // A vehicle 1 m/s slower appears 15 m ahead of one at 25 m/s: IDM asks -10.5 m/s^2, the CAH
+  // (leader keeping its speed) only -dv^2 / 2 gap = -0.03 m/s^2; the blend brakes ~a_CAH - b.
+  EXPECT_NEAR(IdmAcceleration(p, 25.0, 15.0, 24.0), -10.463173265676623, 1e-9);
+  EXPECT_NEAR(AccAcceleration(p, 25.0, 15.0, 24.0, 0.0), -1.6226290208412182, 1e-9);
+  // A braking leader (-2 m/s^2), the CAH's first branch: v^2 a_l / (v_l^2 - 2 gap a_l).
+  EXPECT_NEAR(AccAcceleration(p, 20.0, 30.0, 10.0, -2.0), -5.2204837345145805, 1e-9);
+}
+
+TEST(AccTest, IsIdmWhereIdmAsksNoMoreThanTheCahOrWithoutCoolness) {
+  const IdmParams p;
+  const double inf = std::numeric_limits<double>::infinity();
+  EXPECT_DOUBLE_EQ(AccAcceleration(p, 20.0, 100.0, 20.0, 0.0),
+                   IdmAcceleration(p, 20.0, 100.0, 20.0));
+  EXPECT_DOUBLE_EQ(AccAcceleration(p, 25.0, 15.0, 24.0, 0.0, 0.0),
+                   IdmAcceleration(p, 25.0, 15.0, 24.0));
+  EXPECT_DOUBLE_EQ(AccAcceleration(p, 25.0, inf, 0.0, 0.0), IdmAcceleration(p, 25.0, inf, 0.0));
+  EXPECT_DOUBLE_EQ(AccAcceleration(p, 25.0, 0.0, 20.0, 0.0), -9.0 * p.b);  // overlap
+  // Never harder braking than IDM (b tanh(x / b) >= x for x < 0).
+  for (double gap : {5.0, 10.0, 20.0, 40.0}) {
+    EXPECT_GE(AccAcceleration(p, 30.0, gap, 20.0, -1.0), IdmAcceleration(p, 30.0, gap, 20.0));
+  }
+}
+
 }  // namespace
 }  // namespace mpdm

@@ -84,25 +84,28 @@ bool Arrived(const RoadPose& pose, int lane, const LaneChangePath& path,
          pose.s > path.s_end + params.settle_length;
 }
 
-double LeaderAcceleration(const World& world, std::size_t self, int lane, const IdmParams& p) {
+double LeaderAcceleration(const World& world, std::size_t self, int lane, const IdmParams& p,
+                          double coolness) {
   const Neighbor leader = world.Leader(self, lane);
   const double v = world.vehicle(self).state.speed;
-  return IdmAcceleration(p, v, leader.exists() ? leader.gap : kInf, leader.speed);
+  if (!leader.exists()) return IdmAcceleration(p, v, kInf, 0.0);
+  const double a_lead = world.vehicle(static_cast<std::size_t>(leader.index)).state.accel;
+  return AccAcceleration(p, v, leader.gap, leader.speed, a_lead, coolness);
 }
 
 // IDM on every lane the vehicle is bound by: `lane` (kept or origin), optionally a second one
 // (the target of a lane change), and whatever lanes its footprint currently occupies.
 double BoundAcceleration(const World& world, std::size_t self, int lane, int second,
-                         const IdmParams& p) {
+                         const IdmParams& p, double coolness) {
   const RoadPose& pose = world.vehicle(self).pose;
-  double accel = LeaderAcceleration(world, self, lane, p);
+  double accel = LeaderAcceleration(world, self, lane, p, coolness);
   const int others[] = {second, pose.lane_id, pose.other_lane_id};
   for (std::size_t k = 0; k < std::size(others); ++k) {
     const int other = others[k];
     if (other == 0 || other == lane) continue;
     bool seen = false;
     for (std::size_t j = 0; j < k; ++j) seen = seen || others[j] == other;
-    if (!seen) accel = std::min(accel, LeaderAcceleration(world, self, other, p));
+    if (!seen) accel = std::min(accel, LeaderAcceleration(world, self, other, p, coolness));
   }
   return accel;
 }
@@ -120,11 +123,11 @@ double LaneCentreCurvature(const Road& road, int lane_id, const World::Vehicle& 
 }
 
 Control LaneKeepControl(const World& world, std::size_t self, int lane, const IdmParams& idm,
-                        const PurePursuitParams& pp) {
+                        const PurePursuitParams& pp, double coolness) {
   const World::Vehicle& v = world.vehicle(self);
   Control control;
   control.accel = lane == 0 ? IdmAcceleration(idm, v.state.speed, kInf, 0.0)
-                            : BoundAcceleration(world, self, lane, 0, idm);
+                            : BoundAcceleration(world, self, lane, 0, idm, coolness);
   control.curvature = LaneCentreCurvature(world.road(), lane, v, pp);
   return control;
 }
@@ -226,6 +229,10 @@ void Validate(const PolicyParams& p) {
     MPDM_CHECK_ARGUMENT(false, "speed_delta",
                         "must be non-negative and finite, got " + FormatNumber(p.speed_delta));
   }
+  if (!(p.acc_coolness >= 0.0 && p.acc_coolness <= 1.0)) {
+    MPDM_CHECK_ARGUMENT(false, "acc_coolness",
+                        "must be in [0, 1], got " + FormatNumber(p.acc_coolness));
+  }
   if (!(std::isfinite(p.safe_braking) && p.safe_braking > 0.0)) {
     MPDM_CHECK_ARGUMENT(false, "safe_braking",
                         "must be positive and finite, got " + FormatNumber(p.safe_braking));
@@ -240,7 +247,7 @@ void Validate(const PolicyParams& p) {
 }
 
 double IdmAccelerationInLane(const World& world, std::size_t self, int lane, const IdmParams& p) {
-  return LeaderAcceleration(world, self, lane, p);
+  return LeaderAcceleration(world, self, lane, p, 0.0);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -252,7 +259,8 @@ LaneKeepPolicy::LaneKeepPolicy(const PolicyParams& params, SpeedVariant variant)
 
 Control LaneKeepPolicy::Act(const World& world, std::size_t self, double /*t*/) {
   if (lane_ == 0) lane_ = InitialLane(world.road(), world.vehicle(self).pose);
-  return LaneKeepControl(world, self, lane_, VariantIdm(params_, variant_), params_.pure_pursuit);
+  return LaneKeepControl(world, self, lane_, VariantIdm(params_, variant_), params_.pure_pursuit,
+                         params_.acc_coolness);
 }
 
 std::unique_ptr<Driver> LaneKeepPolicy::Clone() const {
@@ -282,7 +290,7 @@ Control LaneChangePolicy::Act(const World& world, std::size_t self, double /*t*/
     // Re-read every step: a target lane may begin further on (an auxiliary lane, an off-ramp).
     target_ = Adjacent(road, origin_, pose.s, direction_).value_or(0);
     if (target_ == 0 || !GapAcceptable(world, self, target_, idm, params_)) {
-      return LaneKeepControl(world, self, origin_, idm, params_.pure_pursuit);
+      return LaneKeepControl(world, self, origin_, idm, params_.pure_pursuit, params_.acc_coolness);
     }
     path_ = std::make_shared<const LaneChangePath>(
         PlanLaneChangePath(road, pose, v.state.speed, target_, params_.path));
@@ -301,11 +309,11 @@ Control LaneChangePolicy::Act(const World& world, std::size_t self, double /*t*/
     // Back where it started: wait for the next acceptable gap, as a driver who aborted would.
     phase_ = LaneChangePhase::kWaiting;
     path_.reset();
-    return LaneKeepControl(world, self, origin_, idm, params_.pure_pursuit);
+    return LaneKeepControl(world, self, origin_, idm, params_.pure_pursuit, params_.acc_coolness);
   }
 
   if (phase_ == LaneChangePhase::kDone) {
-    return LaneKeepControl(world, self, target_, idm, params_.pure_pursuit);
+    return LaneKeepControl(world, self, target_, idm, params_.pure_pursuit, params_.acc_coolness);
   }
   // kChanging or kAborting: follow the path. The leader in the lane being left binds until the
   // centre has left it; after that only lanes the footprint still touches do.
@@ -313,7 +321,8 @@ Control LaneChangePolicy::Act(const World& world, std::size_t self, double /*t*/
   const int departure = phase_ == LaneChangePhase::kChanging ? origin_ : target_;
   Control control;
   control.accel =
-      BoundAcceleration(world, self, destination, pose.lane_id == departure ? departure : 0, idm);
+      BoundAcceleration(world, self, destination, pose.lane_id == departure ? departure : 0, idm,
+                        params_.acc_coolness);
   control.curvature = ManoeuvreCurvature(
       road, v,
       PurePursuitCurvature(v.state, path_->path,

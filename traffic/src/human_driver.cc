@@ -87,26 +87,9 @@ constexpr double kMinLateralAccel = 0.6;
 
 double Clamp01(double x) { return std::clamp(x, 0.0, 1.0); }
 
-// Following a leader as the ACC model of Kesting, Treiber and Helbing (2010) does: IDM blended
-// with the constant-acceleration heuristic (CAH). Plain IDM brakes far harder than people do for
-// a cut-in that is kinematically harmless (a slightly slower vehicle appearing 15 m ahead asks
-// for -8 m/s^2); the CAH caps that at about the deceleration the situation needs, minus b.
-// Overlaps (gap <= 0) keep IDM's strongest braking.
+// Following a leader as people do: the ACC model (IDM + CAH, idm.h).
 double FollowLeader(const IdmParams& p, double v, double gap, double v_lead, double a_lead) {
-  const double a_idm = IdmAcceleration(p, v, gap, v_lead);
-  if (!std::isfinite(gap) || gap <= 0.0) return a_idm;
-  const double a_l = std::min(a_lead, p.a);
-  const double dv = v - v_lead;
-  double a_cah;
-  const double denominator = v_lead * v_lead - 2.0 * gap * a_l;
-  if (v_lead * dv <= -2.0 * gap * a_l && denominator > 1e-9) {
-    a_cah = v * v * a_l / denominator;
-  } else {
-    a_cah = a_l - (dv > 0.0 ? dv * dv / (2.0 * gap) : 0.0);
-  }
-  if (a_idm >= a_cah) return a_idm;
-  constexpr double kCoolness = 0.99;
-  return (1.0 - kCoolness) * a_idm + kCoolness * (a_cah + p.b * std::tanh((a_idm - a_cah) / p.b));
+  return AccAcceleration(p, v, gap, v_lead, a_lead);
 }
 
 // The nearest vehicle ahead of (behind) vehicle `self` in `target` whose centre is not in

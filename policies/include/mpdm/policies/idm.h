@@ -22,6 +22,16 @@ void Validate(const IdmParams& p);
 // scaled by (s*/0.1 m)^2 and bounded to -9 b, so callers need no special case.
 double IdmAcceleration(const IdmParams& p, double v, double gap, double v_lead);
 
+// The ACC model of Kesting, Treiber and Helbing (2010): IDM blended with the constant-acceleration
+// heuristic (CAH), which assumes the leader keeps its acceleration a_lead (capped at a) and asks
+// only the deceleration that situation needs. Plain IDM brakes far harder than drivers do for a
+// cut-in that is kinematically harmless (a slightly slower vehicle appearing 15 m ahead asks for
+// about -8 m/s^2); the blend caps that near a_CAH - b. Where IDM asks no more than the CAH, and
+// with coolness 0, it is IDM exactly; 0.99 is the paper's value. Overlaps (gap <= 0) and the free
+// road keep IDM's answer.
+double AccAcceleration(const IdmParams& p, double v, double gap, double v_lead, double a_lead,
+                       double coolness = 0.99);
+
 // The stationary gap at speed v in a platoon of identical drivers (dv = 0, acceleration 0):
 // s_e(v) = (s0 + v T) / sqrt(1 - (v/v0)^delta), for 0 <= v < v0.
 double IdmEquilibriumGap(const IdmParams& p, double v);

@@ -39,6 +39,9 @@ struct PolicyParams {
   // leader and follower must be at least these (m) for the change to start.
   double min_lead_gap = 0.0;
   double min_lag_gap = 0.0;
+  // Following a leader: plain IDM (0) or the ACC model's IDM + CAH blend with this coolness
+  // (idm.h AccAcceleration; 0.99 in Kesting et al.). Gap acceptance stays plain IDM (MOBIL's).
+  double acc_coolness = 0.0;
 };
 
 void Validate(const PolicyParams& p);
