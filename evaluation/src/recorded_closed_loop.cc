@@ -127,14 +127,16 @@ RecordedTraffic::RecordedTraffic(const Recording& recording, const Road* road, A
       entered_(recording.tracks.size(), false) {
   CheckArgument(road != nullptr, "RecordedTraffic", "road must not be null");
   Validate(params.idm);
-  Enter(frame);
+  Enter(frame, nullptr);
 }
 
-void RecordedTraffic::Enter(std::int32_t frame) {
+void RecordedTraffic::Enter(std::int32_t frame, const World::Vehicle* keep_clear) {
   for (std::size_t i = 0; i < recording_->tracks.size(); ++i) {
     if (entered_[i] || i == ego_track_ || recording_->tracks[i].At(frame) == nullptr) continue;
+    const Agent a{.track = i, .reactive = mode_ == AgentMode::kReactive};
+    if (keep_clear != nullptr && Overlap(BoxOf(VehicleOf(a)), BoxOf(*keep_clear))) continue;
     entered_[i] = true;
-    agents_.push_back({.track = i, .reactive = mode_ == AgentMode::kReactive});
+    agents_.push_back(a);
   }
 }
 
@@ -184,7 +186,7 @@ std::vector<World::Vehicle> RecordedTraffic::Vehicles() const {
   return out;
 }
 
-void RecordedTraffic::Step(const World& world) {
+void RecordedTraffic::Step(const World& world, const World::Vehicle& ego_next) {
   const std::int32_t next = frame_ + 1;
   // The recorded scene now (the replaced human included): what each agent reacted to in the log.
   std::optional<World> log;
@@ -223,7 +225,7 @@ void RecordedTraffic::Step(const World& world) {
     return !a.reactive || LogPoint(t, next).x + a.ds >= t.points.back().x - 1.0;
   });
   frame_ = next;
-  Enter(next);
+  Enter(next, &ego_next);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -349,7 +351,7 @@ EpisodeMetrics RunRecordedEpisode(const std::vector<Recording>& recordings,
     } else {
       ego.state = StateOf(road, *track.At(f + 1));
     }
-    traffic.Step(world);
+    traffic.Step(world, ego);
     world = scene();
     if (world.vehicle(world.size() - 1).pose.s > road_end) break;  // past the extension
     recorder.Observe(world, collisions.Update(world));

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "mpdm/evaluation/oracle_predictor.h"
+#include "mpdm/planner/scene_io.h"
 #include "mpdm/prediction/batch.h"
 
 namespace mpdm {
@@ -157,6 +158,41 @@ TEST(RecordedClosedLoopTest, ReactiveFollowersBrakeForASlowEgoWhereReplayedOnesR
   EXPECT_EQ(reactive.collisions, 0);
   EXPECT_LT(follower_min_speed, 20.0);      // F slowed down behind the ego (from 25 m/s)
   EXPECT_LT(reactive.progress_ratio, 0.8);  // the ego still slowed down
+}
+
+TEST(RecordedTrafficTest, AVehicleAppearingOnTheEgoWaitsUntilItIsClear) {
+  // X's track begins mid-section at frame 1, x = 100 m in lane 2 (it became visible there).
+  Scene s = CutInScene();
+  Track x = StraightTrack(s.rec.road, 9, 2, 100.0 - kSpeed * 0.1, 20);
+  x.points.erase(x.points.begin());  // frames 1..19
+  s.rec.tracks.push_back(x);
+  const std::size_t ego_track = 0;  // A
+  RecordedTraffic traffic(s.rec, &s.rec.road, AgentMode::kReactive, {}, ego_track, 0);
+  const auto has = [&](std::int64_t id) {
+    for (const World::Vehicle& v : traffic.Vehicles()) {
+      if (v.id == id) return true;
+    }
+    return false;
+  };
+  // An ego that is not where A was: on X's spot at frame 1, 30 m behind it from frame 2 on.
+  World::Vehicle ego;
+  ego.id = 1;
+  ego.state = StateOf(s.rec.road, x.points[0]);
+  const auto world_with = [&](const World::Vehicle& e) {
+    std::vector<World::Vehicle> v = traffic.Vehicles();
+    v.push_back(e);
+    return World(&s.rec.road, std::move(v));
+  };
+  traffic.Step(world_with(ego), ego);
+  EXPECT_EQ(traffic.frame(), 1);
+  EXPECT_FALSE(has(9));
+  World::Vehicle behind = ego;
+  behind.state.x = x.points[1].x - 30.0;
+  traffic.Step(world_with(ego), behind);
+  ASSERT_TRUE(has(9));
+  for (const World::Vehicle& v : traffic.Vehicles()) {
+    if (v.id == 9) EXPECT_DOUBLE_EQ(v.state.x, x.points[1].x);  // where the log has it then
+  }
 }
 
 TEST(RecordedClosedLoopTest, MpdmWithTheOracleKnowsTheCutInBeforeItHappens) {

@@ -92,8 +92,11 @@ class RecordedTraffic {
   std::vector<World::Vehicle> Vehicles() const;
   // Moves the agents to the next frame. `world` is the scene now: the agents (as Vehicles gave
   // them) and the ego; reactive agents react to it. Vehicles whose track begins at the next frame
-  // enter as recorded.
-  void Step(const World& world);
+  // enter as recorded, except on top of `ego_next` (the ego at the next frame): a track that
+  // begins mid-section (highD's start where a vehicle becomes visible) would otherwise drop a
+  // vehicle onto an ego that is not where the human was. Such a vehicle enters at the first frame
+  // where it is clear of the ego.
+  void Step(const World& world, const World::Vehicle& ego_next);
 
  private:
   struct Agent {
@@ -103,7 +106,7 @@ class RecordedTraffic {
     bool reactive = false;
   };
   World::Vehicle VehicleOf(const Agent& a) const;
-  void Enter(std::int32_t frame);
+  void Enter(std::int32_t frame, const World::Vehicle* keep_clear);
 
   const Recording* recording_;
   const Road* road_;
