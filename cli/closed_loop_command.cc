@@ -49,16 +49,24 @@ std::string Ttc(double v) {
   return b;
 }
 
+// The scenarios of a summary as a table cell: "highd-01/1 +9" when they do not fit.
+std::string ScenarioCell(const std::string& joined) {
+  if (joined.size() <= 22) return joined;
+  const std::size_t comma = joined.find(',');
+  const long more = std::count(joined.begin(), joined.end(), ',');
+  return joined.substr(0, comma) + " +" + std::to_string(more);
+}
+
 void PrintSummary(const ClosedLoopSummary& s) {
   std::printf("%-14s %-22s %4s %6s %5s %8s %7s %7s %9s %9s %7s %7s %6s %9s %9s %5s %6s\n", "ego",
               "scenario", "eps", "hours", "coll", "at-fault", "minTTC", "TTC p5", "brakes/m",
               "others/m", "speed", "LC/min", "jerk", "plan ms", "plan p99", "fallb", "nosafe");
   std::printf(
       "%-14s %-22s %4d %6.2f %5d %8d %7s %7s %9.3f %9.3f %7.2f %7.3f %6.2f %9.2f %9.2f %5d %6d\n",
-      s.ego.c_str(), s.scenario.c_str(), s.episodes, s.hours, s.collisions, s.at_fault_collisions,
-      Ttc(s.min_ttc).c_str(), Ttc(s.min_ttc_p5).c_str(), s.ego_hard_brakes_per_min,
-      s.others_hard_brakes_per_min, s.mean_speed, s.lane_changes_per_min, s.rms_jerk,
-      s.planning_ms_mean, s.planning_ms_p99, s.fallbacks, s.no_safe_policy);
+      s.ego.c_str(), ScenarioCell(s.scenario).c_str(), s.episodes, s.hours, s.collisions,
+      s.at_fault_collisions, Ttc(s.min_ttc).c_str(), Ttc(s.min_ttc_p5).c_str(),
+      s.ego_hard_brakes_per_min, s.others_hard_brakes_per_min, s.mean_speed, s.lane_changes_per_min,
+      s.rms_jerk, s.planning_ms_mean, s.planning_ms_p99, s.fallbacks, s.no_safe_policy);
   char progress[32] = "-";
   if (std::isfinite(s.progress_ratio))
     std::snprintf(progress, sizeof progress, "%.3f", s.progress_ratio);

@@ -164,9 +164,12 @@ double TimeToCollision(const World& world, std::size_t i) {
 bool AtFault(const World& world, std::size_t a, std::size_t b) {
   const RoadPose& e = world.vehicle(a).pose;
   const RoadPose& o = world.vehicle(b).pose;
-  if (o.s > e.s) return true;
-  const double towards = (o.d - e.d) * e.v_lat;
-  return towards > 0 && std::abs(e.v_lat) > kAtFaultLateralSpeed;
+  const auto moving_into = [](const RoadPose& self, const RoadPose& other) {
+    return (other.d - self.d) * self.v_lat > 0 && std::abs(self.v_lat) > kAtFaultLateralSpeed;
+  };
+  if (moving_into(e, o)) return true;
+  // Ahead in a's path, unless it is the one moving over into a (a cut-in landing on a's front).
+  return o.s > e.s && !moving_into(o, e);
 }
 
 const std::vector<std::pair<std::int64_t, std::int64_t>>& CollisionTracker::Update(

@@ -247,6 +247,13 @@ TEST(AtFaultTest, OnlyWhenHittingFromBehindOrMovingIntoTheOther) {
   // Vehicle 0 ahead but steering left into a vehicle behind it on the left: at fault.
   const double y1 = road.lane(1).centre_offset(100);
   EXPECT_TRUE(AtFault(World(&road, {at(0, 102, y2 + 1.0, 0.1), at(1, 100, y1, 0)}), 0, 1));
+  // Vehicle 1 ahead-left cutting in (heading 0.1 rad to the right at 20 m/s: 2 m/s sideways)
+  // onto vehicle 0's front corner: not 0's fault, 1's.
+  const World cut(&road, {at(0, 100, y2, 0), at(1, 103, y2 + 2.0, -0.1)});
+  EXPECT_FALSE(AtFault(cut, 0, 1));
+  EXPECT_TRUE(AtFault(cut, 1, 0));
+  // ... but once it has settled in the lane (no sideways motion), running into it is.
+  EXPECT_TRUE(AtFault(World(&road, {at(0, 100, y2, 0), at(1, 103, y2 + 0.3, 0)}), 0, 1));
 }
 
 }  // namespace

@@ -100,8 +100,14 @@ void CheckKnownKeys(const nlohmann::json& j, const std::string& prefix,
 
 }  // namespace
 
-PolicyParams AssertiveNeighbors() {
+PolicyParams DefaultEgoPolicies() {
   PolicyParams p;
+  p.acc_coolness = 0.99;
+  return p;
+}
+
+PolicyParams AssertiveNeighbors() {
+  PolicyParams p = DefaultEgoPolicies();
   p.safe_braking = 7.0;
   p.abort_braking = 8.0;
   return p;

@@ -25,11 +25,12 @@ bool Overlap(const OrientedBox& a, const OrientedBox& b);
 // close along s are tested, so the cost is O(N log N), not O(N^2).
 std::vector<std::pair<int, int>> FindCollisions(const World& world);
 
-// Who is to blame for a contact between vehicles `a` and `b`: `a` is at fault when it ran into
-// `b` from behind (b's centre ahead of a's along the road) or moved sideways into a vehicle beside
-// or behind it (lateral speed towards it above 0.2 m/s). Being rear-ended while keeping the lane
-// is not a's fault. Used by the planner's rollouts (a collision the ego does not cause must not
-// make every candidate unsafe) and by the closed-loop metrics alike.
+// Who is to blame for a contact between vehicles `a` and `b` (nuPlan's at-fault classes): `a` is at
+// fault when it moved sideways into `b` (lateral speed towards it above 0.2 m/s), or ran into `b`
+// ahead of it (b's centre ahead of a's along the road) while `b` was not itself moving sideways
+// into `a`. Being rear-ended while keeping the lane, and a vehicle cutting in that lands on a's
+// front or side, are not a's fault. Used by the planner's rollouts (a collision the ego does not
+// cause must not make every candidate unsafe) and by the closed-loop metrics alike.
 bool AtFault(const World& world, std::size_t a, std::size_t b);
 
 // The pairs of vehicle ids (smaller first) whose boxes started to overlap since the previous

@@ -46,7 +46,11 @@ struct RewardWeights {
   double switch_speed = 0.05;  // when only the speed variant differs
 };
 
-// The neighbours' default policy parameters: PolicyParams with safe_braking 7 and abort 8 m/s^2.
+// The ego's default policy parameters: PolicyParams following leaders with the ACC model
+// (acc_coolness 0.99). Measured on highD's cut-in episodes (docs/planning.md): plain IDM, the
+// previous default (planner/data/planner-idm.json), brakes hard 2.7 times as often.
+PolicyParams DefaultEgoPolicies();
+// The neighbours': DefaultEgoPolicies with safe_braking 7 and abort 8 m/s^2.
 PolicyParams AssertiveNeighbors();
 
 struct PlannerConfig {
@@ -68,7 +72,7 @@ struct PlannerConfig {
   // The ego's closed-loop policies. Speed variants are relative to the present: keep drives at
   // the desired speed, accelerate at max(desired, current) + speed_delta, decelerate at
   // min(desired, current) - speed_delta.
-  PolicyParams ego;
+  PolicyParams ego = DefaultEgoPolicies();
   // The neighbours' (idm.v0 = their speed + neighbor_speed_margin). A neighbour sampled to change
   // lanes is assumed to do it assertively (it accepts gaps that make its new follower brake up
   // to safe_braking), so a predicted cut-in is simulated as one.
