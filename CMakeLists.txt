@@ -108,6 +108,6 @@ if(TARGET mpdm_dds)
 endif()
 if(EXISTS ${PROJECT_SOURCE_DIR}/planner/data/planner.json)
   install(FILES planner/data/planner.json planner/data/planner-horizon6.json
-          planner/data/planner-idm.json
+          planner/data/planner-idm.json planner/data/planner-smooth.json
           DESTINATION ${MPDM_INSTALL_DATADIR})
 endif()

@@ -45,6 +45,8 @@ void VisitFields(Config& c, Visit&& visit) {
   visit("risk_weight", c.risk_weight);
   visit("max_collision_probability", c.max_collision_probability);
   visit("fallback_decel", c.fallback_decel);
+  visit("max_jerk", c.max_jerk);
+  visit("jerk_free_braking", c.jerk_free_braking);
   visit("threads", c.threads);
   visit("neighbor_speed_margin", c.neighbor_speed_margin);
   VisitPolicyParams(c.ego, "ego.", visit);
@@ -136,6 +138,8 @@ void Validate(const PlannerConfig& c) {
   CheckArgument(c.threads >= 1 && c.threads <= 64, "PlannerConfig::threads", "must be in [1, 64]");
   CheckNonNegative(c.neighbor_speed_margin, "PlannerConfig::neighbor_speed_margin");
   CheckPositive(c.fallback_decel, "PlannerConfig::fallback_decel");
+  CheckNonNegative(c.max_jerk, "PlannerConfig::max_jerk");
+  CheckNonNegative(c.jerk_free_braking, "PlannerConfig::jerk_free_braking");
   Validate(c.ego);
   Validate(c.neighbors);
   PlannerConfig copy = c;

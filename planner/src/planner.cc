@@ -9,6 +9,7 @@
 #include <tuple>
 
 #include "mpdm/common/error.h"
+#include "mpdm/common/units.h"
 #include "mpdm/forward_sim/simulator.h"
 #include "mpdm/planner/reward.h"
 #include "mpdm/planner/scenario_sampler.h"
@@ -18,7 +19,8 @@
 namespace mpdm {
 namespace {
 
-constexpr std::size_t kEgo = 0;  // the ego's index in every rollout world
+constexpr std::size_t kEgo = 0;                          // the ego's index in every rollout world
+constexpr double kExecutionPeriod = kNgsimFrameSeconds;  // MakeDecisionDriver is called every cycle
 
 double WrapAngle(double a) { return std::remainder(a, 2.0 * M_PI); }
 
@@ -95,6 +97,32 @@ class BrakeInLane : public Driver {
  private:
   LaneKeepPolicy keep_;
   double decel_;
+};
+
+// The executed command of a decision, with its change in acceleration bounded (the rollouts'
+// policies jump between IDM answers, and so did the ego whenever the decision switched speed
+// variant). Braking harder than `free_braking` is never held back: safety before comfort.
+class JerkLimited : public Driver {
+ public:
+  JerkLimited(std::unique_ptr<Driver> inner, double max_jerk, double free_braking)
+      : inner_(std::move(inner)), max_jerk_(max_jerk), free_braking_(free_braking) {}
+  JerkLimited(const JerkLimited& o)
+      : inner_(o.inner_->Clone()), max_jerk_(o.max_jerk_), free_braking_(o.free_braking_) {}
+  Control Act(const World& world, std::size_t self, double t) override {
+    Control c = inner_->Act(world, self, t);
+    if (c.accel >= -free_braking_) {
+      const double now = world.vehicle(self).state.accel;
+      const double step = max_jerk_ * kExecutionPeriod;
+      c.accel = std::clamp(c.accel, now - step, now + step);
+    }
+    return c;
+  }
+  std::unique_ptr<Driver> Clone() const override { return std::make_unique<JerkLimited>(*this); }
+  std::string name() const override { return inner_->name(); }
+
+ private:
+  std::unique_ptr<Driver> inner_;
+  double max_jerk_, free_braking_;
 };
 
 LateralIntent IntentOf(int behavior) {
@@ -192,8 +220,12 @@ std::unique_ptr<Driver> MakeFallbackDriver(const PlannerConfig& config, double d
 
 std::unique_ptr<Driver> MakeDecisionDriver(const PlannerConfig& config, const Decision& decision,
                                            double desired_speed, double current_speed) {
-  return decision.fallback ? MakeFallbackDriver(config, desired_speed)
-                           : MakeEgoDriver(config, decision.policy, desired_speed, current_speed);
+  std::unique_ptr<Driver> driver =
+      decision.fallback ? MakeFallbackDriver(config, desired_speed)
+                        : MakeEgoDriver(config, decision.policy, desired_speed, current_speed);
+  if (config.max_jerk <= 0.0) return driver;
+  return std::make_unique<JerkLimited>(std::move(driver), config.max_jerk,
+                                       config.jerk_free_braking);
 }
 
 Deadline Deadline::Never() { return Deadline(std::chrono::steady_clock::time_point::max()); }

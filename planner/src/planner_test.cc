@@ -315,6 +315,46 @@ TEST_F(PlannerTest, ConstantVelocityPredictorDrivesThePlannerToo) {
   EXPECT_GT(d.predictions[0].p[0], 0.5);  // a straight-driving leader keeps its lane
 }
 
+// The executed decision ramps its acceleration at config.max_jerk, but brakes hard at once.
+TEST(DecisionDriverTest, JerkIsBoundedExceptForHardBraking) {
+  const Road road = StraightRoad();
+  const auto world_with = [&](double accel, double leader_gap) {
+    World::Vehicle ego;
+    ego.id = 0;
+    ego.state = OnLane(road, 0, 2, 100.0, 20.0).now();
+    ego.state.accel = accel;
+    std::vector<World::Vehicle> v = {ego};
+    if (leader_gap > 0) {
+      World::Vehicle lead = ego;
+      lead.id = 1;
+      lead.state.x += leader_gap + 4.5;
+      lead.state.speed = 0.0;  // stopped ahead
+      v.push_back(lead);
+    }
+    return World(&road, std::move(v));
+  };
+  PlannerConfig config;
+  config.max_jerk = 4.0;  // planner/data/planner-smooth.json (off by default)
+  Decision d;
+  d.policy = {LateralIntent::kKeep, SpeedVariant::kAccelerate};
+  // Free road, far below the desired speed: IDM asks ~+1 m/s^2 from a standing start of accel.
+  const double free =
+      MakeEgoDriver(config, d.policy, 29.0, 20.0)->Act(world_with(0.0, 0), 0, 0).accel;
+  ASSERT_GT(free, 0.5);
+  EXPECT_NEAR(MakeDecisionDriver(config, d, 29.0, 20.0)->Act(world_with(0.0, 0), 0, 0).accel,
+              config.max_jerk * 0.1, 1e-12);
+  // A stopped car 30 m ahead at 20 m/s: the strong braking is not held back.
+  const double brake =
+      MakeEgoDriver(config, d.policy, 29.0, 20.0)->Act(world_with(0.0, 30), 0, 0).accel;
+  ASSERT_LT(brake, -config.jerk_free_braking);
+  EXPECT_DOUBLE_EQ(MakeDecisionDriver(config, d, 29.0, 20.0)->Act(world_with(0.0, 30), 0, 0).accel,
+                   brake);
+  // Unlimited when switched off.
+  config.max_jerk = 0.0;
+  EXPECT_DOUBLE_EQ(MakeDecisionDriver(config, d, 29.0, 20.0)->Act(world_with(0.0, 0), 0, 0).accel,
+                   free);
+}
+
 TEST(EgoPolicyTest, NamesRoundTrip) {
   ASSERT_EQ(AllEgoPolicies().size(), 9u);
   for (const EgoPolicy& p : AllEgoPolicies()) EXPECT_EQ(ParseEgoPolicy(ToString(p)), p);

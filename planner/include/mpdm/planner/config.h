@@ -67,8 +67,16 @@ struct PlannerConfig {
   // A policy is unsafe when its collision probability exceeds this; when all are, fallback.
   double max_collision_probability = 0.0;
   double fallback_decel = 4.0;  // m/s^2, the braking of the fallback (at least; IDM may add)
-  int threads = 2;              // rollout workers (1: the calling thread only)
-  std::uint64_t seed = 1;       // scenario sampling
+  // The executed decision (MakeDecisionDriver) changes its acceleration by at most max_jerk
+  // (m/s^3; nuPlan's comfort bound is 4.13; 0: unlimited) per control period of 0.1 s, except
+  // towards braking harder than jerk_free_braking (m/s^2), which is never delayed. Off by
+  // default: 4 m/s^3 (planner/data/planner-smooth.json) cuts the RMS jerk on generated traffic
+  // from 2.20 to 0.86 m/s^3 but on highD's cut-ins costs 1.5 % of speed and makes reactive
+  // followers brake hard more often (docs/planning.md).
+  double max_jerk = 0.0;
+  double jerk_free_braking = 3.0;
+  int threads = 2;         // rollout workers (1: the calling thread only)
+  std::uint64_t seed = 1;  // scenario sampling
   // The ego's closed-loop policies. Speed variants are relative to the present: keep drives at
   // the desired speed, accelerate at max(desired, current) + speed_delta, decelerate at
   // min(desired, current) - speed_delta.

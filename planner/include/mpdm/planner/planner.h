@@ -162,7 +162,8 @@ class PlanningInputError : public std::invalid_argument {
 
 // The drivers that execute a decision (the same objects the rollouts simulate): a candidate
 // policy with the speed variants of config.h, or the fallback (lane keeping while braking at
-// config.fallback_decel). A decision is executed by MakeDecisionDriver; keep the driver while the
+// config.fallback_decel). A decision is executed by MakeDecisionDriver (jerk-limited by
+// config.max_jerk, called every 0.1 s); keep the driver while the
 // decision stays the same, so a lane change in progress keeps its path.
 std::unique_ptr<Driver> MakeEgoDriver(const PlannerConfig& config, const EgoPolicy& policy,
                                       double desired_speed, double current_speed);
