@@ -76,6 +76,27 @@ void PrintSummary(const ClosedLoopSummary& s) {
       s.score, progress, 100.0 * s.ttc_below_share, 100.0 * s.comfortable_share);
 }
 
+// The summary as a Markdown table (header, rule, one row) for docs/planning.md's tables.
+void PrintMarkdown(const ClosedLoopSummary& s) {
+  std::printf(
+      "| ego | eps | h | coll. | at fault | min TTC p5 s | ego brakes /min | others' brakes /min "
+      "| speed m/s | progress | TTC < 0.95 s | comfortable | RMS jerk | score | plan ms p99 |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  char progress[32] = "";
+  if (std::isfinite(s.progress_ratio)) {
+    std::snprintf(progress, sizeof progress, "%.3f", s.progress_ratio);
+  }
+  char plan[32] = "";
+  if (s.cycles > 0) std::snprintf(plan, sizeof plan, "%.1f", s.planning_ms_p99);
+  std::printf(
+      "| %s | %d | %.2f | %d | %d | %s | %.3f | %.3f | %.2f | %s | %.2f %% | %.1f %% | %.2f | "
+      "%.3f | %s |\n",
+      s.ego.c_str(), s.episodes, s.hours, s.collisions, s.at_fault_collisions,
+      Ttc(s.min_ttc_p5).c_str(), s.ego_hard_brakes_per_min, s.others_hard_brakes_per_min,
+      s.mean_speed, progress, 100.0 * s.ttc_below_share, 100.0 * s.comfortable_share, s.rms_jerk,
+      s.score, plan);
+}
+
 // Every k-th of `all`, k = size / n (n = 0: all), so that a sample spreads over the recording.
 std::vector<RecordedEpisode> Spread(std::vector<RecordedEpisode> all, long n) {
   if (n <= 0 || static_cast<std::size_t>(n) >= all.size()) return all;
@@ -238,6 +259,8 @@ int RunClosedLoop(const ParsedArgs& args) {
   const ClosedLoopSummary summary = Summarize(episodes);
   if (args.Has("--json")) {
     std::cout << ToJson(summary).dump(2) << "\n";
+  } else if (args.Has("--markdown")) {
+    PrintMarkdown(summary);
   } else {
     PrintSummary(summary);
   }
@@ -280,6 +303,7 @@ void RegisterClosedLoopCommand(Registry& registry) {
        .help = "summarise episode files of shards instead of running",
        .repeatable = true},
       {.name = "--json", .help = "machine-readable summary"},
+      {.name = "--markdown", .help = "the summary as a Markdown table"},
       {.name = "--recording",
        .value_name = "FILE",
        .help = "drive on recorded traffic (highD tracks file or NGSIM file) instead of generated",

@@ -7,6 +7,7 @@
 #include <deque>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 
 #include <nlohmann/json.hpp>
@@ -17,6 +18,7 @@
 #include "mpdm/common/recording.h"
 #include "mpdm/common/units.h"
 #include "mpdm/evaluation/closed_loop.h"
+#include "mpdm/evaluation/recorded_closed_loop.h"
 #include "mpdm/forward_sim/collision.h"
 #include "mpdm/planner/scene_io.h"
 #include "mpdm/traffic/scenario.h"
@@ -29,9 +31,6 @@ namespace {
 // Half the along-road span of vehicles and lane lines put into a frame: the camera shows 200 m
 // with the ego a third from the left, so 140 m covers it with margin.
 constexpr double kSceneHalfWindow = 140.0;
-constexpr double kPlanningDeadline = 0.08;  // s, as the closed-loop evaluation
-constexpr double kSensingRange = 150.0;     // m
-constexpr double kHardBrake = 3.0;          // m/s^2, as ClosedLoopOptions::hard_brake
 
 DemoOutputOptions OutputOptions(const ParsedArgs& args) {
   DemoOutputOptions o;
@@ -149,146 +148,173 @@ std::string Seconds(double s) {
   return buf;
 }
 
-int RunRecorded(const ParsedArgs& args) {
-  const std::string path = args.Has("--recording") ? args.Get("--recording") : DefaultRecording();
-  std::vector<Recording> recordings = LoadRecordings(path);
-  if (recordings.empty()) throw InputError(path + ": holds no recording");
-  const Recording& rec =
-      recordings[args.Has("--ego")
-                     ? FindRecordingOfVehicle(recordings, args.GetInt("--ego")).value_or(0)
-                     : 0];
-  const RecordedReplay replay(rec, FindLaneCrossings(rec));
-
-  std::optional<std::size_t> ego_track;
+// The episode the recorded demo shows: the vehicle of --ego (from --from, default its takeover
+// 2 s in), else the recording's first cut-in episode of a car (closed-loop's order), else the
+// busiest lane changer; --to or --seconds shortens it.
+RecordedEpisode DemoEpisode(const ParsedArgs& args, const std::string& path,
+                            const std::vector<Recording>& recordings,
+                            const std::vector<std::vector<LaneCrossing>>& crossings) {
+  RecordedEpisode e;
   if (args.Has("--ego")) {
-    ego_track = replay.FindTrack(args.GetInt("--ego"));
-    if (!ego_track) throw InputError(path + ": no vehicle " + args.Get("--ego"));
+    const auto r = FindRecordingOfVehicle(recordings, args.GetInt("--ego"));
+    if (!r) throw InputError(path + ": no vehicle " + args.Get("--ego"));
+    e.recording = *r;
+    e.track = *RecordedReplay(recordings[*r], {}).FindTrack(args.GetInt("--ego"));
   } else {
-    ego_track = replay.DefaultEgoTrack(args.GetDouble("--seconds"));
-    if (!ego_track) throw InputError(path + ": no vehicle changes lanes; give --ego ID");
+    const std::vector<RecordedEpisode> cut =
+        FindRecordedEpisodes(recordings, crossings, {.set = EpisodeSet::kCutIn});
+    // A car's episode first: a truck taking a car's gaps is a less telling picture.
+    const auto car = std::find_if(cut.begin(), cut.end(), [&](const RecordedEpisode& c) {
+      return recordings[c.recording].tracks[c.track].vehicle_class == 2;
+    });
+    if (car != cut.end()) {
+      e = *car;
+    } else if (!cut.empty()) {
+      e = cut.front();
+    } else {
+      const auto busiest = RecordedReplay(recordings[0], crossings[0]).DefaultEgoTrack();
+      if (!busiest) throw InputError(path + ": no vehicle changes lanes; give --ego ID");
+      e.track = *busiest;
+    }
   }
-  const Track& track = rec.tracks[*ego_track];
-  const std::int32_t from =
-      args.Has("--from") ? FrameAt(rec, args.GetDouble("--from")) : track.first_frame();
-  std::int32_t to = args.Has("--to")
-                        ? FrameAt(rec, args.GetDouble("--to"))
-                        : from + static_cast<std::int32_t>(
-                                     std::lround(args.GetDouble("--seconds") / kNgsimFrameSeconds));
-  to = std::min(to, rec.last_frame);
-  if (track.At(from) == nullptr) {
+  const Recording& rec = recordings[e.recording];
+  const Track& track = rec.tracks[e.track];
+  e.ego_id = track.vehicle_id;
+  const std::int32_t takeover = track.first_frame() + kHistoryFrames;
+  e.from = args.Has("--from") ? FrameAt(rec, args.GetDouble("--from"))
+                              : (e.from != 0 ? e.from : std::min(takeover, track.last_frame()));
+  e.to = args.Has("--to") ? FrameAt(rec, args.GetDouble("--to"))
+                          : e.from + static_cast<std::int32_t>(std::lround(
+                                         args.GetDouble("--seconds") / kNgsimFrameSeconds));
+  e.to = std::min(e.to, track.last_frame());
+  if (track.At(e.from) == nullptr) {
     throw InputError(path + ": vehicle " + std::to_string(track.vehicle_id) +
-                     " is not present at " + Seconds(SecondsAt(rec, from)) +
+                     " is not present at " + Seconds(SecondsAt(rec, e.from)) +
                      " (--from); it is from " + Seconds(SecondsAt(rec, track.first_frame())) +
                      " to " + Seconds(SecondsAt(rec, track.last_frame())));
   }
-  if (to <= from) throw UsageError("--to must be after --from");
+  if (e.to <= e.from) throw UsageError("--to must be after --from (and inside the ego's track)");
+  return e;
+}
+
+int RunRecorded(const ParsedArgs& args) {
+  const std::string path = args.Has("--recording") ? args.Get("--recording") : DefaultRecording();
+  const std::vector<Recording> recordings = LoadRecordings(path);
+  if (recordings.empty()) throw InputError(path + ": holds no recording");
+  std::vector<std::vector<LaneCrossing>> crossings;
+  for (const Recording& r : recordings) crossings.push_back(FindLaneCrossings(r));
+  const RecordedEpisode episode = DemoEpisode(args, path, recordings, crossings);
+  const Recording& rec = recordings[episode.recording];
+  const Track& track = rec.tracks[episode.track];
+  const RecordedReplay replay(rec, crossings[episode.recording]);
 
   const std::string predictor_name = args.Get("--predictor");
-  const std::string predictor_file = ResolvePredictor(predictor_name);
-  std::unique_ptr<BehaviorPredictor> predictor = LoadBehaviorPredictor(predictor_file);
-  const double desired = args.GetDouble("--desired-speed");
-  PlannerEgoDriver driver(std::make_unique<MpdmPlanner>(PlannerConfigFromArgs(args),
-                                                        LoadBehaviorPredictor(predictor_file)),
-                          &rec.road, desired, RoutePreference{}, kPlanningDeadline, kSensingRange);
+  RecordedClosedLoopOptions o;
+  o.predictor = ResolvePredictor(predictor_name);
+  o.label = "mpdm+" + predictor_name;
+  o.planner = PlannerConfigFromArgs(args);
+  if (args.Has("--desired-speed")) o.desired_speed = args.GetDouble("--desired-speed");
+  const auto agents = ParseAgentMode(args.Get("--agents"));
+  if (!agents) throw UsageError("--agents: expected log or reactive");
+  o.agents = *agents;
+  const long steps = episode.to - episode.from;
 
-  // The MPDM ego starts from the recorded vehicle's state; its history so far is the recording's.
-  World::Vehicle ego;
-  ego.id = track.vehicle_id;
-  ego.shape = {track.length, track.width};
-  ego.state = StateOf(rec.road, *track.At(from));
-  VehicleHistory ego_history = replay.HistoryOf(*ego_track, from);
-  double road_end = 0;
-  for (const Lane& lane : rec.road.lanes()) road_end = std::max(road_end, lane.s_end);
+  // The ghost: the same episode driven by MPDM with another predictor, its ego drawn translucent.
+  const std::string ghost = args.Get("--ghost");
+  std::vector<VehicleState> ghost_states;
+  if (ghost != "none") {
+    RecordedClosedLoopOptions g = o;
+    g.predictor = ghost == "oracle" ? "oracle" : ResolvePredictor(ghost);
+    Progress progress("demo recorded, ghost mpdm+" + ghost, steps * kNgsimFrameSeconds, "s");
+    RunRecordedEpisode(recordings, crossings, episode, g, 0, [&](const ClosedLoopFrame& f) {
+      ghost_states.push_back(f.world->vehicle(f.ego).state);
+      progress.Update(f.t);
+    });
+    progress.Finish();
+  }
 
-  EpisodeMetrics metrics;
-  metrics.scenario = std::filesystem::path(path).filename().string();
-  metrics.ego = "mpdm+" + predictor_name;
-  metrics.ego_id = track.vehicle_id;
-  std::optional<EgoMetricsRecorder> recorder;
-  CollisionTracker collisions;
+  // Which track each vehicle is at a frame (NGSIM splits a vehicle into segments).
+  std::map<std::int64_t, std::vector<std::size_t>> tracks_of;
+  for (std::size_t i = 0; i < rec.tracks.size(); ++i)
+    tracks_of[rec.tracks[i].vehicle_id].push_back(i);
+  const double desired = EpisodeDesiredSpeed(o, rec, track);
   DemoWriter writer(OutputOptions(args));
   Timeline timeline;
   Progress progress("demo recorded, ego " + std::to_string(track.vehicle_id),
-                    (to - from) * kNgsimFrameSeconds, "s");
-  for (std::int32_t frame = from; frame <= to; ++frame) {
-    const long step = frame - from;
-    const double t = static_cast<double>(step) * kNgsimFrameSeconds;
-    std::vector<World::Vehicle> vehicles = replay.WorldVehicles(frame, ego_track);
-    vehicles.push_back(ego);
-    const World world(&rec.road, std::move(vehicles));
-    const std::size_t ego_index = world.size() - 1;
-    const World::Vehicle& e = world.vehicle(ego_index);
-    if (e.pose.s > road_end) break;  // the end of the recorded section
-    if (step > 0) {
-      ego_history.states.push_back(
-          Observe(rec.road, e.pose.s, e.pose.d, e.pose.v_long, e.pose.v_lat, e.pose.heading_rel));
-      if (ego_history.states.size() > static_cast<std::size_t>(kHistoryFrames)) {
-        ego_history.states.erase(ego_history.states.begin());
-      }
-    }
-    if (!recorder) recorder.emplace(ego.id, kHardBrake, world);
-    recorder->Observe(world, collisions.Update(world));
-    const Control control = driver.Act(world, ego_index, t);
-    const Decision* decision = driver.last_decision();
-    timeline.Add(t, e.state.speed, decision);
-
-    if (writer.Wants(step)) {
-      DemoScene scene;
-      scene.road = &rec.road;
-      scene.focus = {e.state.x, e.state.y};
-      scene.focus_s = e.pose.s;
-      scene.frame.lane_lines =
-          LaneLines(rec.road, e.pose.s - kSceneHalfWindow, e.pose.s + kSceneHalfWindow);
-      replay.AddVehicles(frame, ego_track, scene);
-      // Where the human driver was at this moment, for comparison.
-      if (const TrackPoint* p = track.At(frame)) {
-        const VehicleState human = StateOf(rec.road, *p);
-        // Labelled only when apart: on top of each other one label is enough.
-        const bool apart = std::hypot(human.x - e.state.x, human.y - e.state.y) > 8.0;
-        scene.Add(-1, {.x = human.x,
-                       .y = human.y,
-                       .heading = human.heading,
-                       .length = track.length,
-                       .width = track.width,
-                       .role = viz::VehicleRole::kHighlighted,
-                       .label = apart ? "recorded" : ""});
-      }
-      viz::VehicleBox ego_box = BoxOf(e, viz::VehicleRole::kEgo);
-      ego_box.label = "MPDM ego";
-      scene.Add(e.id, std::move(ego_box));
-      if (decision != nullptr) AddDecision(*decision, scene);
-      // Every recorded vehicle's behaviour from its full recorded history (the planner's own
-      // predictions only know what it saw since it took over).
-      std::vector<VehicleHistory> histories;
-      for (const std::size_t i : replay.TracksAt(frame)) {
-        if (i != *ego_track) histories.push_back(replay.HistoryOf(i, frame));
-      }
-      histories.push_back(ego_history);
-      std::vector<BehaviorLikelihood> predicted = predictor->Predict(rec.road, histories);
-      predicted.pop_back();  // the ego's own
-      scene.SetBehaviors(predicted);
-      scene.frame.info = InfoLines(
-          t, e.state.speed, desired, decision,
-          {"replay    " + std::string(ToString(rec.format)) + " " + rec.location + " at " +
-               std::to_string(static_cast<int>(SecondsAt(rec, frame))) +
-               " s; others follow the recording (NOT reactive)",
-           "arrows    " + predictor->name() + " P(LK/LCL/LCR); yellow tags: what they did"});
-      writer.Add(step, scene);
-    }
-    ego.state = StepVehicle(e.state, control, e.limits, kNgsimFrameSeconds);
-    progress.Update(t, decision != nullptr ? ToString(decision->policy) : "");
-  }
+                    steps * kNgsimFrameSeconds, "s");
+  const std::string agents_line =
+      o.agents == AgentMode::kReactive
+          ? "others follow the recording, braking for what is tighter than in it (reactive)"
+          : "others follow the recording (replayed, NOT reactive)";
+  EpisodeMetrics metrics =
+      RunRecordedEpisode(recordings, crossings, episode, o, 0, [&](const ClosedLoopFrame& f) {
+        const World::Vehicle& e = f.world->vehicle(f.ego);
+        timeline.Add(f.t, e.state.speed, f.decision);
+        const long step = std::lround(f.t / kNgsimFrameSeconds);
+        const std::int32_t frame = episode.from + static_cast<std::int32_t>(step);
+        progress.Update(f.t, f.decision != nullptr ? ToString(f.decision->policy) : "");
+        if (!writer.Wants(step)) return;
+        DemoScene scene = SceneOfWorld(*f.world, f.ego, kSceneHalfWindow);
+        // What each recorded vehicle then did, beside what the planner predicted of it.
+        for (std::size_t k = 0; k < scene.ids.size(); ++k) {
+          for (const std::size_t t : tracks_of[scene.ids[k]]) {
+            if (t != episode.track && rec.tracks[t].At(frame) != nullptr) {
+              scene.frame.vehicles[k].ground_truth = replay.LaneChangeTag(t, frame);
+            }
+          }
+        }
+        if (const TrackPoint* p = track.At(frame)) {
+          const VehicleState human = StateOf(rec.road, *p);
+          const bool apart = std::hypot(human.x - e.state.x, human.y - e.state.y) > 8.0;
+          scene.Add(-1, {.x = human.x,
+                         .y = human.y,
+                         .heading = human.heading,
+                         .length = track.length,
+                         .width = track.width,
+                         .role = viz::VehicleRole::kHighlighted,
+                         .label = apart ? "recorded" : ""});
+        }
+        if (static_cast<std::size_t>(step) <= ghost_states.size() && step > 0) {
+          const VehicleState& g = ghost_states[static_cast<std::size_t>(step) - 1];
+          const bool apart = std::hypot(g.x - e.state.x, g.y - e.state.y) > 8.0;
+          scene.Add(-2, {.x = g.x,
+                         .y = g.y,
+                         .heading = g.heading,
+                         .length = track.length,
+                         .width = track.width,
+                         .role = viz::VehicleRole::kGhost,
+                         .label = apart ? "mpdm+" + ghost : ""});
+        }
+        scene.frame
+            .vehicles[static_cast<std::size_t>(std::find(scene.ids.begin(), scene.ids.end(), e.id) -
+                                               scene.ids.begin())]
+            .label = "MPDM ego";
+        if (f.decision != nullptr) AddDecision(*f.decision, scene);
+        std::vector<std::string> extra = {
+            "replay    " + std::string(ToString(rec.format)) + " " + RecordingLabel(rec) + " at " +
+                std::to_string(static_cast<int>(SecondsAt(rec, frame))) + " s; " + agents_line,
+            "arrows    the planner's " + predictor_name +
+                " P(LK/LCL/LCR); yellow tags: what they did"};
+        if (episode.cut_in_id != 0) {
+          extra.push_back("cut-in    vehicle " + std::to_string(episode.cut_in_id) + " at " +
+                          Seconds(SecondsAt(rec, episode.cut_in_frame)) +
+                          (ghost != "none" ? "; translucent red: MPDM + " + ghost : ""));
+        }
+        scene.frame.info = InfoLines(f.t, e.state.speed, desired, f.decision, extra);
+        writer.Add(step, scene);
+      });
   progress.Finish();
-  if (recorder) recorder->Finish(metrics);
-  AddPlanningStats(*driver.stats(), metrics);
   Finish(writer, timeline,
          "mpdm demo recorded: " + metrics.ego + " replacing vehicle " +
-             std::to_string(track.vehicle_id) + " in " + metrics.scenario,
+             std::to_string(track.vehicle_id) + " in " + RecordingLabel(rec),
          desired, metrics,
          {{"demo", "recorded"},
           {"recording", path},
-          {"from_s", SecondsAt(rec, from)},
-          {"to_s", SecondsAt(rec, to)},
+          {"from_s", SecondsAt(rec, episode.from)},
+          {"to_s", SecondsAt(rec, episode.to)},
+          {"agents", ToString(o.agents)},
+          {"cut_in_vehicle", episode.cut_in_id},
+          {"ghost", ghost},
           {"predictor", predictor_name}});
   return 0;
 }
@@ -350,11 +376,11 @@ void RegisterDemoCommands(Registry& registry) {
                "../shared/data/ngsim)"},
       {.name = "--ego",
        .value_name = "ID",
-       .help = "recorded vehicle the MPDM ego replaces (default: of the vehicles that change "
-               "lanes, the one with the most traffic around it)"},
+       .help = "recorded vehicle the MPDM ego replaces (default: the first cut-in episode, as "
+               "closed-loop --episode-set cut-in orders them)"},
       {.name = "--from",
        .value_name = "S",
-       .help = "start, s into the recording (default: where the ego appears)"},
+       .help = "start, s into the recording (default: 2 s after the ego appears)"},
       {.name = "--to",
        .value_name = "S",
        .help = "end, s into the recording (default: --seconds after the start)"},
@@ -364,8 +390,15 @@ void RegisterDemoCommands(Registry& registry) {
        .default_value = "60"},
       {.name = "--desired-speed",
        .value_name = "M/S",
-       .help = "the MPDM ego's cruise speed",
-       .default_value = "29"}};
+       .help = "the MPDM ego's cruise speed (default: as mpdm closed-loop --recording)"},
+      {.name = "--agents",
+       .value_name = "log|reactive",
+       .help = "the other vehicles replay the log or react to the ego (as closed-loop)",
+       .default_value = "reactive"},
+      {.name = "--ghost",
+       .value_name = "cv|vlstm|oracle|none|FILE",
+       .help = "also drive the episode with MPDM and this predictor, drawn translucent",
+       .default_value = "cv"}};
   AddOutputOptions(recorded, "out/demo-recorded");
   AddPlannerOptions(recorded);
   registry.Add(
@@ -373,14 +406,14 @@ void RegisterDemoCommands(Registry& registry) {
        .summary =
            "replay a real NGSIM or highD recording with predictions and an MPDM ego, as pictures",
        .description =
-           "Replays the recording frame by frame. Every vehicle's behaviour is predicted from its\n"
-           "recorded 2 s history (--predictor) and drawn as three arrows (opacity = likelihood)\n"
-           "next to what it then did: a yellow tag \"LCL in 2.3 s\" in the 4 s before it crosses\n"
-           "into another lane, \"LCL now\" at the crossing. One vehicle (--ego) is taken over by\n"
-           "the MPDM planner from its recorded state; its recorded self is drawn in purple.\n"
-           "The other vehicles follow their recording: they are replayed, NOT reactive, so they\n"
-           "neither yield to nor avoid the MPDM ego (a rear-end by a replayed follower is not the\n"
-           "planner's doing). Outputs as `mpdm demo run`; the replay stops at the section's end.",
+           "One episode of `mpdm closed-loop --recording` (the same code), drawn: the MPDM ego\n"
+           "(red) takes over a recorded vehicle (--ego; default the first cut-in episode) 2 s\n"
+           "into its track; its recorded self is purple, and the same episode driven by MPDM\n"
+           "with --ghost's predictor translucent red. Arrows: the planner's predictions of each\n"
+           "vehicle (opacity = likelihood), next to what it then did (a yellow tag \"LCL in\n"
+           "2.3 s\" in the 4 s before it crosses into another lane, \"LCL now\" at the\n"
+           "crossing). The others are reactive (--agents): recorded, but braking for what is\n"
+           "tighter than in the recording. Outputs as `mpdm demo run`.",
        .options = recorded,
        .run = RunRecorded});
 }

@@ -258,6 +258,14 @@ double OperatingSpeed(const Recording& rec) {
   return Percentile(std::move(speeds), 0.85);
 }
 
+double EpisodeDesiredSpeed(const RecordedClosedLoopOptions& o, const Recording& rec,
+                           const Track& track) {
+  if (o.desired_speed > 0) return o.desired_speed;
+  double top_speed = 0;
+  for (const TrackPoint& p : track.points) top_speed = std::max(top_speed, p.vx);
+  return std::max(OperatingSpeed(rec), top_speed);
+}
+
 std::string RecordingLabel(const Recording& rec) {
   std::string name = std::filesystem::path(rec.source).filename().string();
   name = name.substr(0, name.find('.'));
@@ -288,10 +296,7 @@ EpisodeMetrics RunRecordedEpisode(const std::vector<Recording>& recordings,
   double road_end = 0;
   for (const Lane& lane : road.lanes()) road_end = std::max(road_end, lane.s_end);
 
-  double top_speed = 0;
-  for (const TrackPoint& p : track.points) top_speed = std::max(top_speed, p.vx);
-  const double desired =
-      o.desired_speed > 0 ? o.desired_speed : std::max(OperatingSpeed(rec), top_speed);
+  const double desired = EpisodeDesiredSpeed(o, rec, track);
 
   EpisodeMetrics m;
   m.scenario = RecordingLabel(rec);

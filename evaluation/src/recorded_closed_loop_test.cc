@@ -191,7 +191,9 @@ TEST(RecordedTrafficTest, AVehicleAppearingOnTheEgoWaitsUntilItIsClear) {
   traffic.Step(world_with(ego), behind);
   ASSERT_TRUE(has(9));
   for (const World::Vehicle& v : traffic.Vehicles()) {
-    if (v.id == 9) EXPECT_DOUBLE_EQ(v.state.x, x.points[1].x);  // where the log has it then
+    if (v.id == 9) {
+      EXPECT_DOUBLE_EQ(v.state.x, x.points[1].x);  // where the log has it then
+    }
   }
 }
 

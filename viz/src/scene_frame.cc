@@ -37,6 +37,8 @@ Color RoleColor(VehicleRole role) {
       return kEgoColor;
     case VehicleRole::kHighlighted:
       return kHighlightedColor;
+    case VehicleRole::kGhost:
+      return kGhostColor;
     case VehicleRole::kOther:
       break;
   }

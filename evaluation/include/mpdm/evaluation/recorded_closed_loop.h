@@ -142,6 +142,11 @@ void Validate(const RecordedClosedLoopOptions& options);
 // traffic engineer's operating speed, the free-flow pace of the section.
 double OperatingSpeed(const Recording& recording);
 
+// The ego's desired speed in an episode replacing `track`: options.desired_speed, or when that is
+// 0 the larger of OperatingSpeed(recording) and the track's top speed.
+double EpisodeDesiredSpeed(const RecordedClosedLoopOptions& options, const Recording& recording,
+                           const Track& track);
+
 // How reports name a recording: "highd-01/1" (file number / driving direction) for highD, the
 // file name without extensions for NGSIM.
 std::string RecordingLabel(const Recording& recording);

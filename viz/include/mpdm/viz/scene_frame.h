@@ -24,11 +24,13 @@ struct LaneLine {
   LineStyle style = LineStyle::kSolid;
 };
 
-enum class VehicleRole { kEgo, kOther, kHighlighted };
+// kGhost: where another run put the same vehicle (a comparison), drawn translucent.
+enum class VehicleRole { kEgo, kOther, kHighlighted, kGhost };
 
 inline constexpr Color kEgoColor{214, 39, 40, 255};            // red
 inline constexpr Color kOtherColor{110, 130, 155, 255};        // slate grey-blue
 inline constexpr Color kHighlightedColor{148, 103, 189, 255};  // purple
+inline constexpr Color kGhostColor{214, 39, 40, 90};           // the ego's red, translucent
 inline constexpr Color kRoadColor{236, 236, 236, 255};         // the frame's background
 inline constexpr Color kLaneLineColor{90, 90, 90, 255};
 inline constexpr Color kPlanColor{31, 119, 180, 255};
