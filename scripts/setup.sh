@@ -15,6 +15,7 @@ PACKAGES=(
   libcairo2-dev                     # pictures (PNG)
   libgif-dev                        # animations (GIF)
   zlib1g-dev                        # gzip-compressed recordings (highD)
+  parallel                          # GNU parallel: sharded closed-loop campaigns
 )
 
 missing=()

@@ -20,6 +20,13 @@ if(TARGET mpdm_evaluation)
     SOURCES closed_loop_integration_test.cc
     DEPS mpdm::evaluation mpdm_test_support
     LABELS integration)
+  # The campaign script's GNU parallel sharding (skipped without highD data or GNU parallel).
+  add_test(NAME highd_closed_loop_shards_test
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/highd_closed_loop_shards_test.sh ${CMAKE_BINARY_DIR}
+            ${PROJECT_SOURCE_DIR})
+  set_tests_properties(highd_closed_loop_shards_test PROPERTIES
+    ENVIRONMENT "MPDM_DATA_DIR=${MPDM_DATA_DIR}" SKIP_RETURN_CODE 77 LABELS "integration;slow"
+    TIMEOUT 600)
 endif()
 
 mpdm_add_test(calibration_integration_test
