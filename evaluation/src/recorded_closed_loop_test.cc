@@ -264,6 +264,38 @@ TEST(OraclePredictorTest, GivesTheNextRecordedCrossingWithinTheHorizon) {
   EXPECT_THROW(MakeOraclePredictor(s.rec, {}, frame, 0.0), std::invalid_argument);
 }
 
+// The recorder's time below the TTC bound and outside the comfort bounds, on hand-built scenes
+// 0.1 s apart: the ego at 20 m/s behind a leader at 10 m/s.
+TEST(EgoMetricsRecorderTest, CountsTimeBelowTheTtcBoundAndOutsideTheComfortBounds) {
+  SyntheticRoadSpec spec;
+  spec.main_lanes = 2;
+  const Road road = Road::FromSpec(spec);
+  const double d = road.lane(1).centre_offset(0);
+  const auto scene = [&](double gap, double accel, double curvature) {
+    World::Vehicle ego, lead;
+    ego.id = 1;
+    ego.state = {.x = 100, .y = d, .speed = 20, .accel = accel, .curvature = curvature};
+    lead.id = 2;
+    lead.state = {.x = 100 + 4.5 + gap, .y = d, .speed = 10};
+    return World(&road, {ego, lead});
+  };
+  EgoMetricsRecorder r(1, 3.0, scene(50, 0, 0));
+  r.Observe(scene(50, 0, 0), {});     // TTC 5 s, comfortable
+  r.Observe(scene(9, -5.0, 0), {});   // TTC 0.9 s < 0.95; braking beyond -4.05
+  r.Observe(scene(9.6, 2.5, 0), {});  // TTC 0.96 s; accelerating beyond 2.40
+  // Lateral: v^2 kappa = 400 * 0.013 = 5.2 > 4.89 m/s^2.
+  r.Observe(scene(20, 0, 0.013), {});
+  r.Observe(scene(20, 0, 0.012), {});  // 4.8: within
+  EpisodeMetrics m;
+  r.Finish(m);
+  EXPECT_NEAR(m.duration_s, 0.5, 1e-12);
+  EXPECT_NEAR(m.ttc_below_s, 0.1, 1e-12);
+  EXPECT_NEAR(m.uncomfortable_s, 0.3, 1e-12);
+  EXPECT_EQ(m.ego_hard_brakes, 1);
+  EXPECT_DOUBLE_EQ(m.score, 0.0);  // both terms lost, and there is no progress term
+  EXPECT_TRUE(std::isnan(m.progress_ratio));
+}
+
 TEST(EpisodeScoreTest, NuplanStyleMultipliersAndWeightedTerms) {
   EpisodeMetrics m;
   m.duration_s = 10;
