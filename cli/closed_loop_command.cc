@@ -107,12 +107,17 @@ std::vector<RecordedEpisode> Spread(std::vector<RecordedEpisode> all, long n) {
   return out;
 }
 
+// How reports name the --ego choice.
+std::string EgoLabel(const std::string& ego) {
+  return ego == "rule" ? "rule (IDM+MOBIL)" : ego == "human" ? "human (log)" : "mpdm+" + ego;
+}
+
 RecordedClosedLoopOptions RecordedOptions(const ParsedArgs& args) {
   RecordedClosedLoopOptions o;
   const std::string ego = args.Get("--ego");
   o.ego = ego == "rule" || ego == "human" ? ego : "mpdm";
   if (o.ego == "mpdm") o.predictor = ego == "oracle" ? "oracle" : ResolvePredictor(ego);
-  o.label = ego == "rule" ? "rule (IDM+MOBIL)" : o.ego == "human" ? "human (log)" : "mpdm+" + ego;
+  o.label = EgoLabel(ego);
   o.planner = PlannerConfigFromArgs(args);
   if (args.Has("--desired-speed")) o.desired_speed = args.GetDouble("--desired-speed");
   const auto agents = ParseAgentMode(args.Get("--agents"));
@@ -212,7 +217,7 @@ int RunClosedLoop(const ParsedArgs& args) {
     const std::string ego = args.Get("--ego");
     o.ego = ego == "rule" ? "rule" : "mpdm";
     if (o.ego == "mpdm") o.predictor = ResolvePredictor(ego);
-    o.label = ego == "rule" ? "rule (IDM+MOBIL)" : "mpdm+" + ego;
+    o.label = EgoLabel(ego);
     o.planner = PlannerConfigFromArgs(args);
     o.episode_seconds = args.GetDouble("--seconds");
     o.seed = static_cast<std::uint64_t>(args.GetInt("--seed"));

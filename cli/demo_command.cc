@@ -263,27 +263,25 @@ int RunRecorded(const ParsedArgs& args) {
             }
           }
         }
-        if (const TrackPoint* p = track.At(frame)) {
-          const VehicleState human = StateOf(rec.road, *p);
-          const bool apart = std::hypot(human.x - e.state.x, human.y - e.state.y) > 8.0;
-          scene.Add(-1, {.x = human.x,
-                         .y = human.y,
-                         .heading = human.heading,
+        // Where the ego's vehicle was in another run of this episode (labelled only when apart
+        // from the ego: on top of each other one label is enough).
+        const auto add_other_run = [&](std::int64_t id, const VehicleState& s,
+                                       viz::VehicleRole role, const std::string& label) {
+          const bool apart = std::hypot(s.x - e.state.x, s.y - e.state.y) > 8.0;
+          scene.Add(id, {.x = s.x,
+                         .y = s.y,
+                         .heading = s.heading,
                          .length = track.length,
                          .width = track.width,
-                         .role = viz::VehicleRole::kHighlighted,
-                         .label = apart ? "recorded" : ""});
+                         .role = role,
+                         .label = apart ? label : ""});
+        };
+        if (const TrackPoint* p = track.At(frame)) {
+          add_other_run(-1, StateOf(rec.road, *p), viz::VehicleRole::kHighlighted, "recorded");
         }
         if (static_cast<std::size_t>(step) <= ghost_states.size() && step > 0) {
-          const VehicleState& g = ghost_states[static_cast<std::size_t>(step) - 1];
-          const bool apart = std::hypot(g.x - e.state.x, g.y - e.state.y) > 8.0;
-          scene.Add(-2, {.x = g.x,
-                         .y = g.y,
-                         .heading = g.heading,
-                         .length = track.length,
-                         .width = track.width,
-                         .role = viz::VehicleRole::kGhost,
-                         .label = apart ? "mpdm+" + ghost : ""});
+          add_other_run(-2, ghost_states[static_cast<std::size_t>(step) - 1],
+                        viz::VehicleRole::kGhost, "mpdm+" + ghost);
         }
         scene.frame
             .vehicles[static_cast<std::size_t>(std::find(scene.ids.begin(), scene.ids.end(), e.id) -

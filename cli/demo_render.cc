@@ -160,29 +160,6 @@ RecordedReplay::RecordedReplay(const Recording& recording, std::vector<LaneCross
   }
 }
 
-std::vector<std::size_t> RecordedReplay::TracksAt(std::int32_t frame) const {
-  std::vector<std::size_t> out;
-  for (std::size_t i = 0; i < recording_->tracks.size(); ++i) {
-    if (recording_->tracks[i].At(frame) != nullptr) out.push_back(i);
-  }
-  return out;
-}
-
-VehicleHistory RecordedReplay::HistoryOf(std::size_t track, std::int32_t frame) const {
-  const Track& t = recording_->tracks.at(track);
-  CheckArgument(t.At(frame) != nullptr, "RecordedReplay::HistoryOf", "track does not cover frame");
-  VehicleHistory h;
-  h.id = t.vehicle_id;
-  h.length = t.length;
-  const std::int32_t first = std::max(t.first_frame(), frame - (kHistoryFrames - 1));
-  for (std::int32_t f = first; f <= frame; ++f) {
-    const TrackPoint& p = *t.At(f);
-    // Recordings are in the road frame (s = x, d = y), as the dataset observes them.
-    h.states.push_back(Observe(recording_->road, p.x, p.y, p.vx, p.vy, p.heading));
-  }
-  return h;
-}
-
 std::optional<std::string> RecordedReplay::LaneChangeTag(std::size_t track, std::int32_t frame,
                                                          double lead_s) const {
   const std::vector<std::int32_t>& frames = crossing_frames_.at(track);
@@ -196,38 +173,6 @@ std::optional<std::string> RecordedReplay::LaneChangeTag(std::size_t track, std:
     if (ahead <= 0 && ahead > -kNowFrames) return name + " now";
   }
   return std::nullopt;
-}
-
-void RecordedReplay::AddVehicles(std::int32_t frame, std::optional<std::size_t> exclude,
-                                 DemoScene& scene) const {
-  for (const std::size_t i : TracksAt(frame)) {
-    if (exclude && *exclude == i) continue;
-    const Track& t = recording_->tracks[i];
-    const VehicleState s = StateOf(recording_->road, *t.At(frame));
-    viz::VehicleBox box;
-    box.x = s.x;
-    box.y = s.y;
-    box.heading = s.heading;
-    box.length = t.length;
-    box.width = t.width;
-    box.ground_truth = LaneChangeTag(i, frame);
-    scene.Add(t.vehicle_id, std::move(box));
-  }
-}
-
-std::vector<World::Vehicle> RecordedReplay::WorldVehicles(
-    std::int32_t frame, std::optional<std::size_t> exclude) const {
-  std::vector<World::Vehicle> out;
-  for (const std::size_t i : TracksAt(frame)) {
-    if (exclude && *exclude == i) continue;
-    const Track& t = recording_->tracks[i];
-    World::Vehicle v;
-    v.id = t.vehicle_id;
-    v.shape = {t.length, t.width};
-    v.state = StateOf(recording_->road, *t.At(frame));
-    out.push_back(v);
-  }
-  return out;
 }
 
 std::optional<std::size_t> RecordedReplay::FindTrack(std::int64_t vehicle_id) const {

@@ -67,29 +67,19 @@ std::vector<std::string> InfoLines(double t, double speed, double desired_speed,
                                    const Decision* decision,
                                    const std::vector<std::string>& extra = {});
 
-// A recorded scene frame by frame: what each vehicle did (its track), what it was about to do
-// (its lane crossings) and its history as the predictor sees it.
+// A recording as the recorded demo annotates it: which track a vehicle is, and what it was about
+// to do (its lane crossings). The scene itself comes from the recorded closed loop.
 class RecordedReplay {
  public:
   // `recording` must outlive the replay; `crossings` as FindLaneCrossings gives them.
   RecordedReplay(const Recording& recording, std::vector<LaneCrossing> crossings);
 
   const Recording& recording() const { return *recording_; }
-  // Indices into recording().tracks of the tracks covering `frame`, in track order.
-  std::vector<std::size_t> TracksAt(std::int32_t frame) const;
-  // Up to kHistoryFrames states of the track ending at `frame`, oldest first (what the dataset
-  // observes of a recorded vehicle). Precondition: the track covers `frame`.
-  VehicleHistory HistoryOf(std::size_t track, std::int32_t frame) const;
   // The ground truth to show: "LCL in 2.3 s" (or LCR) within lead_s before one of the track's
   // crossings, "LCL now" from the crossing frame for the next kNowFrames frames (long enough to be
   // seen at any GIF rate), nullopt otherwise.
   std::optional<std::string> LaneChangeTag(std::size_t track, std::int32_t frame,
                                            double lead_s = 4.0) const;
-  // The tracks at `frame` (except `exclude`) as boxes with their lane-change tags and ids.
-  void AddVehicles(std::int32_t frame, std::optional<std::size_t> exclude, DemoScene& scene) const;
-  // The vehicles at `frame` (except `exclude`) as world vehicles, for a simulated ego among them.
-  std::vector<World::Vehicle> WorldVehicles(std::int32_t frame,
-                                            std::optional<std::size_t> exclude) const;
   // The track of `vehicle_id` (its longest segment); nullopt when absent.
   std::optional<std::size_t> FindTrack(std::int64_t vehicle_id) const;
   // The default ego: of the tracks with a lane crossing, the one with the most company (other

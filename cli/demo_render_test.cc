@@ -52,14 +52,6 @@ std::vector<LaneCrossing> TinyCrossings() {
   return {{.track = 0, .frame = 150, .from_lane = 2, .to_lane = 1}};
 }
 
-TEST(RecordedReplay, TracksPresentAtAFrame) {
-  const Recording rec = TinyRecording();
-  const RecordedReplay replay(rec, TinyCrossings());
-  EXPECT_EQ(replay.TracksAt(110), (std::vector<std::size_t>{0}));
-  EXPECT_EQ(replay.TracksAt(130), (std::vector<std::size_t>{0, 1}));
-  EXPECT_TRUE(replay.TracksAt(300).empty());
-}
-
 TEST(RecordedReplay, LaneChangeTagsLeadUpToTheCrossingAndHoldBriefly) {
   const Recording rec = TinyRecording();
   const RecordedReplay replay(rec, TinyCrossings());
@@ -70,45 +62,6 @@ TEST(RecordedReplay, LaneChangeTagsLeadUpToTheCrossingAndHoldBriefly) {
   EXPECT_EQ(replay.LaneChangeTag(0, 150 + RecordedReplay::kNowFrames - 1), "LCL now");
   EXPECT_EQ(replay.LaneChangeTag(0, 150 + RecordedReplay::kNowFrames), std::nullopt);
   EXPECT_EQ(replay.LaneChangeTag(1, 130), std::nullopt);  // never changes lanes
-}
-
-TEST(RecordedReplay, FrameBoxesCarryPoseSizeIdAndGroundTruth) {
-  const Recording rec = TinyRecording();
-  const RecordedReplay replay(rec, TinyCrossings());
-  DemoScene scene;
-  replay.AddVehicles(130, std::nullopt, scene);
-  ASSERT_EQ(scene.frame.vehicles.size(), 2u);
-  EXPECT_EQ(scene.ids, (std::vector<std::int64_t>{10, 20}));
-  const viz::VehicleBox& a = scene.frame.vehicles[0];
-  EXPECT_NEAR(a.x, 40.0, 1e-9);
-  EXPECT_NEAR(a.y, rec.road.lane(2).centre_offset(0), 1e-9);
-  EXPECT_NEAR(a.heading, 0.0, 1e-9);
-  EXPECT_DOUBLE_EQ(a.length, 5.0);
-  EXPECT_DOUBLE_EQ(a.width, 1.8);
-  EXPECT_EQ(a.role, viz::VehicleRole::kOther);
-  EXPECT_EQ(a.ground_truth, "LCL in 2.0 s");
-  EXPECT_EQ(scene.frame.vehicles[1].ground_truth, std::nullopt);
-  EXPECT_NEAR(scene.frame.vehicles[1].x, 20.0, 1e-9);
-
-  DemoScene without;
-  replay.AddVehicles(130, 0, without);
-  EXPECT_EQ(without.ids, (std::vector<std::int64_t>{20}));
-  EXPECT_EQ(replay.WorldVehicles(130, 0).size(), 1u);
-  EXPECT_EQ(replay.WorldVehicles(130, std::nullopt).at(1).id, 20);
-}
-
-TEST(RecordedReplay, HistoriesAreTheLastTwoSecondsInRoadCoordinates) {
-  const Recording rec = TinyRecording();
-  const RecordedReplay replay(rec, TinyCrossings());
-  const VehicleHistory early = replay.HistoryOf(0, 105);
-  EXPECT_EQ(early.id, 10);
-  EXPECT_EQ(early.states.size(), 6u);
-  const VehicleHistory full = replay.HistoryOf(0, 150);
-  ASSERT_EQ(full.states.size(), static_cast<std::size_t>(kHistoryFrames));
-  EXPECT_NEAR(full.last().s, 60.0, 1e-9);
-  EXPECT_NEAR(full.last().v_long, 10.0, 1e-9);
-  EXPECT_EQ(full.last().lane_id, 2);
-  EXPECT_THROW(replay.HistoryOf(1, 150), std::invalid_argument);
 }
 
 TEST(RecordedReplay, PicksTheEgo) {
