@@ -51,6 +51,8 @@ foreach(module common msgs viz forward_sim policies traffic prediction planner e
 endforeach()
 add_subdirectory(cli)
 add_subdirectory(tests)
+# The planner service deploys without the simulator: nothing of traffic/ or evaluation/ in it.
+mpdm_forbid_links(mpdm_dds mpdm_traffic mpdm_calibration mpdm_evaluation)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/demos/CMakeLists.txt)
   add_subdirectory(demos)
 endif()

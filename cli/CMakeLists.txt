@@ -12,7 +12,7 @@ target_link_libraries(mpdm PRIVATE mpdm_cli_framework mpdm::common mpdm::viz mpd
 # Subcommand groups of optional modules: each module that exists adds its command file and a
 # MPDM_HAVE_<FILE> definition that main.cc registers it by.
 foreach(group IN ITEMS "planner:plan_command.cc" "evaluation:closed_loop_command.cc"
-                       "dds:node_command.cc" "evaluation:demo_command.cc")
+                       "dds_sources:node_command.cc" "evaluation:demo_command.cc")
   string(REPLACE ":" ";" parts "${group}")
   list(GET parts 0 module)
   list(GET parts 1 file)

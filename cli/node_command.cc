@@ -17,7 +17,8 @@
 #include "command.h"
 #include "mpdm/common/error.h"
 #include "mpdm/common/recording.h"
-#include "mpdm/dds/nodes.h"
+#include "mpdm/dds/planner_node.h"
+#include "mpdm/dds/sources.h"
 #include "mpdm/dds/topics.h"
 #include "mpdm/planner/planner.h"
 #include "plan_options.h"
@@ -141,9 +142,9 @@ int RunPlanner(const ParsedArgs& args) {
   options.node = NodeOptionsFromArgs(args);
   options.rate_hz = args.GetDouble("--rate");
   if (!(options.rate_hz > 0)) throw UsageError("--rate: must be positive");
-  options.planning_deadline_s = 1e-3 * args.GetDouble("--deadline-ms");
-  if (!(options.planning_deadline_s > 0)) throw UsageError("--deadline-ms: must be positive");
-  options.desired_speed = args.GetDouble("--desired-speed");
+  options.loop.planning_deadline_s = 1e-3 * args.GetDouble("--deadline-ms");
+  if (!(options.loop.planning_deadline_s > 0)) throw UsageError("--deadline-ms: must be positive");
+  options.loop.desired_speed = args.GetDouble("--desired-speed");
   const std::string road_spec =
       args.Has("--road") ? args.Get("--road") : RecordingArg(args, "--road");
   Road road = dds::LoadRoad(road_spec);
@@ -151,7 +152,7 @@ int RunPlanner(const ParsedArgs& args) {
       config, LoadBehaviorPredictor(ResolvePredictor(args.Get("--model"))));
   std::fprintf(stderr, "planner: model %s, road %s (%zu lanes), %.0f Hz, deadline %.0f ms\n",
                planner->predictor().name().c_str(), road_spec.c_str(), road.lanes().size(),
-               options.rate_hz, 1e3 * options.planning_deadline_s);
+               options.rate_hz, 1e3 * options.loop.planning_deadline_s);
   dds::PlannerNode node(std::move(planner), std::move(road), options);
   watcher.OnSignal([&] { node.Stop(); });
   node.Run();
@@ -206,6 +207,7 @@ int RunSim(const ParsedArgs& args) {
   options.seconds = args.GetDouble("--seconds");
   options.seed = static_cast<std::uint64_t>(args.GetInt("--seed"));
   options.rate = args.GetDouble("--rate");
+  if (args.Has("--config")) options.planner = LoadPlannerConfig(args.Get("--config"));
   if (!(options.seconds > 0) || !(options.rate > 0)) {
     throw UsageError("--seconds and --rate: must be positive");
   }
@@ -314,6 +316,10 @@ void RegisterNodeCommands(Registry& registry) {
        .value_name = "X",
        .help = "simulated seconds per wall second",
        .default_value = "1"},
+      {.name = "--config",
+       .value_name = "FILE.json",
+       .help = "the planner's configuration, whose executor drives the ego (give the planner's; "
+               "default: built in)"},
       {.name = "--json", .help = "metrics as JSON"}};
   AddNodeOptions(sim_options);
   registry.Add(

@@ -36,13 +36,6 @@ Msg ToStateMsg(const StateSample& s) {
   return msg;
 }
 
-bool AllFinite(std::initializer_list<double> values) {
-  for (double v : values) {
-    if (!std::isfinite(v)) return false;
-  }
-  return true;
-}
-
 }  // namespace
 
 StateSample FromMsg(const mpdm_msgs_TrackedVehicleState& msg) {
@@ -61,61 +54,6 @@ mpdm_msgs_EgoState ToEgoMsg(const StateSample& sample) {
   auto msg = ToStateMsg<mpdm_msgs_EgoState>(sample);
   msg.ego_id = sample.id;
   return msg;
-}
-
-const char* ToString(DropReason reason) {
-  switch (reason) {
-    case DropReason::kNonFinite:
-      return "non_finite";
-    case DropReason::kAbsurdSpeed:
-      return "absurd_speed";
-    case DropReason::kAbsurdAccel:
-      return "absurd_accel";
-    case DropReason::kAbsurdShape:
-      return "absurd_shape";
-    case DropReason::kUnknownLane:
-      return "unknown_lane";
-    case DropReason::kDuplicateStamp:
-      return "duplicate_stamp";
-    case DropReason::kOutOfOrder:
-      return "out_of_order";
-    case DropReason::kCount:
-      break;
-  }
-  return "?";
-}
-
-long DropCounters::total() const {
-  long n = 0;
-  for (long c : by_reason) n += c;
-  return n;
-}
-
-std::string DropCounters::Summary() const {
-  std::string out;
-  for (int i = 0; i < kDropReasonCount; ++i) {
-    if (by_reason[i] == 0) continue;
-    if (!out.empty()) out += ' ';
-    out += ToString(static_cast<DropReason>(i));
-    out += '=' + std::to_string(by_reason[i]);
-  }
-  return out.empty() ? "none" : out;
-}
-
-std::optional<DropReason> CheckSample(const StateSample& s, const Road& road) {
-  const VehicleState& v = s.state;
-  if (!AllFinite({s.stamp, v.x, v.y, v.heading, v.speed, v.accel, v.curvature, s.shape.length,
-                  s.shape.width})) {
-    return DropReason::kNonFinite;
-  }
-  if (v.speed < 0 || v.speed > kMaxSpeed) return DropReason::kAbsurdSpeed;
-  if (std::abs(v.accel) > kMaxAccel) return DropReason::kAbsurdAccel;
-  if (s.shape.length <= 0 || s.shape.length > kMaxSize || s.shape.width <= 0 ||
-      s.shape.width > kMaxSize) {
-    return DropReason::kAbsurdShape;
-  }
-  if (s.lane_id != 0 && !road.HasLane(s.lane_id)) return DropReason::kUnknownLane;
-  return std::nullopt;
 }
 
 DecisionMessage::DecisionMessage(const Decision& d, std::int64_t ego_id)

@@ -8,12 +8,6 @@
 namespace mpdm::dds {
 namespace {
 
-Road ThreeLanes() {
-  SyntheticRoadSpec spec;
-  spec.main_lanes = 3;
-  return Road::FromSpec(spec);
-}
-
 StateSample Good() {
   return {
       .id = 12,
@@ -43,50 +37,6 @@ TEST(ConvertTest, StateMessagesRoundTripEveryField) {
     EXPECT_EQ(back.shape.width, s.shape.width);
     EXPECT_EQ(back.lane_id, s.lane_id);
   }
-}
-
-TEST(ConvertTest, BadSamplesAreRejectedWithTheirReason) {
-  const Road road = ThreeLanes();
-  EXPECT_EQ(CheckSample(Good(), road), std::nullopt);
-  StateSample off = Good();
-  off.lane_id = 0;  // off the lanes is a position, not an error
-  EXPECT_EQ(CheckSample(off, road), std::nullopt);
-
-  const auto with = [](auto change) {
-    StateSample s = Good();
-    change(s);
-    return s;
-  };
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_EQ(CheckSample(with([&](StateSample& s) { s.state.x = nan; }), road),
-            DropReason::kNonFinite);
-  EXPECT_EQ(CheckSample(with([&](StateSample& s) { s.stamp = nan; }), road),
-            DropReason::kNonFinite);
-  EXPECT_EQ(CheckSample(with([](StateSample& s) { s.shape.width = INFINITY; }), road),
-            DropReason::kNonFinite);
-  EXPECT_EQ(CheckSample(with([](StateSample& s) { s.state.speed = 1e6; }), road),
-            DropReason::kAbsurdSpeed);
-  EXPECT_EQ(CheckSample(with([](StateSample& s) { s.state.speed = -1; }), road),
-            DropReason::kAbsurdSpeed);
-  EXPECT_EQ(CheckSample(with([](StateSample& s) { s.state.accel = -25; }), road),
-            DropReason::kAbsurdAccel);
-  EXPECT_EQ(CheckSample(with([](StateSample& s) { s.shape.length = 0; }), road),
-            DropReason::kAbsurdShape);
-  EXPECT_EQ(CheckSample(with([](StateSample& s) { s.lane_id = 9; }), road),
-            DropReason::kUnknownLane);
-  EXPECT_EQ(CheckSample(with([](StateSample& s) { s.lane_id = -1; }), road),
-            DropReason::kUnknownLane);
-}
-
-TEST(ConvertTest, DropCountersSummariseTheNonZeroReasons) {
-  DropCounters c;
-  EXPECT_EQ(c.Summary(), "none");
-  c.Count(DropReason::kUnknownLane);
-  c.Count(DropReason::kAbsurdSpeed);
-  c.Count(DropReason::kAbsurdSpeed);
-  EXPECT_EQ(c.total(), 3);
-  EXPECT_EQ(c[DropReason::kAbsurdSpeed], 2);
-  EXPECT_EQ(c.Summary(), "absurd_speed=2 unknown_lane=1");
 }
 
 Decision SampleDecision() {

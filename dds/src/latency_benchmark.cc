@@ -19,7 +19,7 @@
 
 #include "mpdm/common/statistics.h"
 #include "mpdm/dds/entities.h"
-#include "mpdm/dds/nodes.h"
+#include "mpdm/dds/sources.h"
 #include "mpdm/dds/topics.h"
 #include "test_support.h"
 

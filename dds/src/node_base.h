@@ -7,7 +7,7 @@
 #include <string>
 
 #include "mpdm/dds/entities.h"
-#include "mpdm/dds/nodes.h"
+#include "mpdm/dds/node_options.h"
 
 namespace mpdm::dds::internal {
 

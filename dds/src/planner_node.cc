@@ -4,7 +4,7 @@
 #include <mutex>
 
 #include "mpdm/common/error.h"
-#include "mpdm/dds/nodes.h"
+#include "mpdm/dds/planner_node.h"
 #include "node_base.h"
 
 namespace mpdm::dds {
@@ -20,11 +20,11 @@ constexpr int kTakeBatch = 512;
 
 struct PlannerNode::Impl {
   Impl(std::unique_ptr<MpdmPlanner> p, Road r, PlannerNodeOptions o)
-      : options((CheckPositive(o.rate_hz, "rate_hz"),
-                 CheckPositive(o.planning_deadline_s, "planning_deadline_s"), o)),
+      : options((CheckPositive(o.rate_hz, "rate_hz"), o)),
         road(std::move(r)),
-        planner((CheckArgument(p != nullptr, "planner", "must not be null"), std::move(p))),
-        tracker(&road, options.tracker),
+        loop((CheckArgument(p != nullptr, "planner", "must not be null"), std::move(p)), &road,
+             options.loop),
+        tracker(loop.tracker()),
         base(options.node),
         ego_topic(base.participant(), kEgoStateTopic),
         vehicle_topic(base.participant(), kTrackedVehiclesTopic),
@@ -34,7 +34,6 @@ struct PlannerNode::Impl {
         vehicle_reader(base.participant(), vehicle_topic, StateQos(options.node.state_deadline_s)),
         prediction_writer(base.participant(), prediction_topic, OutputQos()),
         decision_writer(base.participant(), decision_topic, OutputQos()) {
-    planner->Init(&road);
     base.waitset().Attach(ego_reader.handle(), kEgoToken);
     base.waitset().Attach(vehicle_reader.handle(), kVehiclesToken);
   }
@@ -47,8 +46,8 @@ struct PlannerNode::Impl {
 
   PlannerNodeOptions options;
   Road road;
-  std::unique_ptr<MpdmPlanner> planner;
-  SceneTracker tracker;
+  EgoLoop loop;
+  SceneTracker& tracker;
   internal::NodeBase base;
   Topic<mpdm_msgs_EgoState> ego_topic;
   Topic<mpdm_msgs_TrackedVehicleState> vehicle_topic;
@@ -59,7 +58,6 @@ struct PlannerNode::Impl {
   Writer<mpdm_msgs_BehaviorPrediction> prediction_writer;
   Writer<mpdm_msgs_PlannerDecision> decision_writer;
 
-  std::optional<PreviousDecision> previous;
   bool ego_deadline_missed = false;  // since the last accepted ego sample
 
   mutable std::mutex mutex;  // guards stats
@@ -113,41 +111,24 @@ bool PlannerNode::Impl::Drain(double now) {
 }
 
 void PlannerNode::Impl::Cycle(double now, const std::optional<std::string>& stale) {
-  PlanningInput input = tracker.Input();
-  input.desired_speed = options.desired_speed;
-  input.route = options.route;
-  input.previous = previous;
-  Decision decision;
-  bool error = false;
+  EgoCycle cycle;
   try {
-    if (stale) {
-      decision = planner->Fallback(input, *stale);
-    } else {
-      decision = planner->RunOnce(input, Deadline::In(options.planning_deadline_s));
-    }
+    cycle = loop.Plan(now, stale);
   } catch (const std::exception& e) {
-    // Input that passed the per-sample checks can still be unplannable (the ego off the road):
-    // say so in a fallback rather than go silent.
-    error = true;
-    try {
-      decision = planner->Fallback(input, std::string("planning input rejected: ") + e.what());
-    } catch (const std::exception& e2) {
-      base.Log(std::string("planner: no decision for this cycle: ") + e2.what());
-      const std::lock_guard lock(mutex);
-      ++stats.planning_errors;
-      return;
-    }
+    base.Log(std::string("planner: no decision for this cycle: ") + e.what());
+    const std::lock_guard lock(mutex);
+    ++stats.planning_errors;
+    return;
   }
-  if (!decision.fallback) previous = PreviousDecision{decision.policy, decision.target_lane};
-  Publish(decision, Now() - now);
+  Publish(cycle.decision, Now() - now);
   const std::lock_guard lock(mutex);
-  stats.planning_errors += error ? 1 : 0;
+  stats.planning_errors += cycle.input_rejected ? 1 : 0;
 }
 
 void PlannerNode::Impl::Publish(const Decision& decision, double cycle_s) {
   const std::int64_t ego = tracker.ego_id();
   const PredictionMessage prediction(decision.predictions, decision.input_stamp, ego,
-                                     planner->predictor().name());
+                                     loop.planner().predictor().name());
   prediction_writer.Write(prediction.msg());
   const DecisionMessage message(decision, ego);
   decision_writer.Write(message.msg());

@@ -5,7 +5,7 @@
 #include <set>
 
 #include "mpdm/common/error.h"
-#include "mpdm/dds/nodes.h"
+#include "mpdm/dds/sources.h"
 #include "node_base.h"
 
 namespace mpdm::dds {

@@ -5,10 +5,10 @@
 #include <mutex>
 
 #include "mpdm/common/error.h"
-#include "mpdm/dds/nodes.h"
+#include "mpdm/dds/sources.h"
 #include "mpdm/evaluation/closed_loop.h"
 #include "mpdm/forward_sim/simulator.h"
-#include "mpdm/planner/planner.h"
+#include "mpdm/planner/ego_loop.h"
 #include "mpdm/traffic/scenario.h"
 #include "node_base.h"
 
@@ -28,50 +28,30 @@ struct DecisionBox {
   double received = -1e300;  // wall time
 };
 
-// Drives the ego by the latest fresh decision, executed as the planner's own rollouts do
-// (MakeDecisionDriver: the policy, or braking in lane for a fallback); without a fresh one, lane
-// keeping. The executing driver is replaced only when the decision changes, so a lane change in
-// progress keeps its path across the decisions that confirm it.
+// Drives the ego by the latest fresh decision with the planner's executor (DecisionExecutor:
+// the policy, or braking in lane for a fallback, kept while the decisions confirm it); without a
+// fresh one, lane keeping.
 class DecisionDriver : public Driver {
  public:
-  DecisionDriver(const DecisionBox* box, double desired_speed, double timeout_s)
-      : box_(box), desired_speed_(desired_speed), timeout_s_(timeout_s) {}
-  DecisionDriver(const DecisionDriver& o)
-      : box_(o.box_),
-        desired_speed_(o.desired_speed_),
-        timeout_s_(o.timeout_s_),
-        current_(o.current_),
-        fallback_(o.fallback_),
-        policy_(o.policy_ ? o.policy_->Clone() : nullptr),
-        defaulted_(o.defaulted_) {}
+  DecisionDriver(const DecisionBox* box, const PlannerConfig& config, double desired_speed,
+                 double timeout_s)
+      : box_(box), executor_(config, desired_speed), timeout_s_(timeout_s) {}
 
   Control Act(const World& world, std::size_t self, double t) override {
     const bool fresh = box_->policy && Now() - box_->received <= timeout_s_;
-    const EgoPolicy wanted = fresh ? *box_->policy : EgoPolicy{};
-    const bool fallback = fresh && box_->fallback;
     defaulted_ = !fresh;
-    if (!policy_ || !(wanted == current_) || fallback != fallback_) {
-      current_ = wanted;
-      fallback_ = fallback;
-      Decision d;
-      d.policy = wanted;
-      d.fallback = fallback;
-      policy_ = MakeDecisionDriver(config_, d, desired_speed_, world.vehicle(self).state.speed);
-    }
-    return policy_->Act(world, self, t);
+    executor_.Execute(fresh ? *box_->policy : EgoPolicy{}, fresh && box_->fallback,
+                      world.vehicle(self).state.speed);
+    return executor_.Act(world, self, t);
   }
   std::unique_ptr<Driver> Clone() const override { return std::make_unique<DecisionDriver>(*this); }
-  std::string name() const override { return "decision(" + ToString(current_) + ")"; }
+  std::string name() const override { return "decision(" + ToString(executor_.policy()) + ")"; }
   bool defaulted() const { return defaulted_; }
 
  private:
   const DecisionBox* box_;
-  PlannerConfig config_;
-  double desired_speed_;
+  DecisionExecutor executor_;
   double timeout_s_;
-  EgoPolicy current_;
-  bool fallback_ = false;
-  std::unique_ptr<Driver> policy_;
   bool defaulted_ = true;
 };
 
@@ -146,19 +126,15 @@ void SimNode::Impl::TakeDecisions() {
 }
 
 void SimNode::Impl::Publish(const World& world, double stamp) {
-  const auto sample = [&](const World::Vehicle& v) {
-    return StateSample{
-        .id = v.id, .stamp = stamp, .state = v.state, .shape = v.shape, .lane_id = v.pose.lane_id};
-  };
   const World::Vehicle* ego = nullptr;
   for (const World::Vehicle& v : world.vehicles()) {
     if (v.id == ego_id) {
       ego = &v;
     } else {
-      vehicle_writer.Write(ToTrackedMsg(sample(v)));
+      vehicle_writer.Write(ToTrackedMsg(SampleOf(v, stamp)));
     }
   }
-  if (ego != nullptr) ego_writer.Write(ToEgoMsg(sample(*ego)));
+  if (ego != nullptr) ego_writer.Write(ToEgoMsg(SampleOf(*ego, stamp)));
 }
 
 SimNode::SimNode(SimNodeOptions options) : impl_(std::make_unique<Impl>(std::move(options))) {}
@@ -171,8 +147,9 @@ SimMetrics SimNode::Run() {
   EpisodeStart start = StartEpisode(EpisodeOptions(m.options), 0);
   TrafficSimulation& traffic = *start.traffic;
   m.ego_id = start.ego_id;
-  traffic.SetDriver(m.ego_id, std::make_unique<DecisionDriver>(&m.box, start.desired_speed,
-                                                               m.options.decision_timeout_s));
+  traffic.SetDriver(m.ego_id,
+                    std::make_unique<DecisionDriver>(&m.box, m.options.planner, start.desired_speed,
+                                                     m.options.decision_timeout_s));
   EgoMetricsRecorder recorder(m.ego_id, ClosedLoopOptions{}.hard_brake, traffic.world());
   TrafficCounters counters;
   SimMetrics& metrics = m.metrics;

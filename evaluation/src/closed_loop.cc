@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <deque>
 #include <limits>
 #include <map>
 #include <set>
@@ -47,58 +46,26 @@ void Validate(const ClosedLoopOptions& o) {
 // ---------------------------------------------------------------------------------------------
 
 struct PlannerEgoDriver::State {
-  std::unique_ptr<MpdmPlanner> planner;
-  const Road* road = nullptr;
-  double desired_speed = 0;
-  RoutePreference route;
-  double deadline_s = 0;
-  double sensing_range = 0;
-  std::map<std::int64_t, std::deque<VehicleState>> history;
-  std::optional<Decision> decision;
-  std::unique_ptr<Driver> executing;
+  State(std::unique_ptr<MpdmPlanner> planner, const Road* road, EgoLoopOptions options)
+      : executor(planner->config(), options.desired_speed),
+        loop(std::move(planner), road, std::move(options)) {}
+  DecisionExecutor executor;
+  EgoLoop loop;
   std::shared_ptr<PlanningStats> stats = std::make_shared<PlanningStats>();
-  double last_t = -1;
-
-  // What a tracker would report: everyone within sensing range, with up to 2 s of history.
-  PlanningInput Track(const World& world, std::size_t self, double t) {
-    const World::Vehicle& ego = world.vehicle(self);
-    std::set<std::int64_t> seen;
-    PlanningInput in;
-    in.stamp = t;
-    in.desired_speed = desired_speed;
-    in.route = route;
-    for (std::size_t i = 0; i < world.size(); ++i) {
-      const World::Vehicle& v = world.vehicle(i);
-      if (i != self && std::abs(v.pose.s - ego.pose.s) > sensing_range) continue;
-      seen.insert(v.id);
-      std::deque<VehicleState>& h = history[v.id];
-      h.push_back(v.state);
-      if (h.size() > static_cast<std::size_t>(kHistoryFrames)) h.pop_front();
-      TrackedVehicle tracked{v.id, v.shape, {h.begin(), h.end()}};
-      if (i == self) {
-        in.ego = std::move(tracked);
-      } else {
-        in.vehicles.push_back(std::move(tracked));
-      }
-    }
-    std::erase_if(history, [&](const auto& kv) { return !seen.contains(kv.first); });
-    return in;
-  }
+  double last_t = -std::numeric_limits<double>::infinity();
 };
 
 PlannerEgoDriver::PlannerEgoDriver(std::unique_ptr<MpdmPlanner> planner, const Road* road,
                                    double desired_speed, RoutePreference route, double deadline_s,
-                                   double sensing_range)
-    : state_(std::make_unique<State>()) {
+                                   double sensing_range) {
   CheckArgument(planner != nullptr && road != nullptr, "PlannerEgoDriver",
                 "planner and road must not be null");
-  state_->planner = std::move(planner);
-  state_->planner->Init(road);
-  state_->road = road;
-  state_->desired_speed = desired_speed;
-  state_->route = route;
-  state_->deadline_s = deadline_s;
-  state_->sensing_range = sensing_range;
+  EgoLoopOptions options;
+  options.desired_speed = desired_speed;
+  options.route = route;
+  options.planning_deadline_s = deadline_s;
+  options.tracker.sensing_range = sensing_range;
+  state_ = std::make_unique<State>(std::move(planner), road, std::move(options));
 }
 
 PlannerEgoDriver::~PlannerEgoDriver() = default;
@@ -107,42 +74,29 @@ std::unique_ptr<Driver> PlannerEgoDriver::Clone() const {
   throw std::logic_error("PlannerEgoDriver owns its planner and is not cloned");
 }
 
-void PlannerEgoDriver::Observe(const World& world, std::size_t self) {
-  state_->Track(world, self, state_->last_t);
+void PlannerEgoDriver::Observe(const World& world, std::size_t self, double t) {
+  state_->loop.tracker().ObserveFrame(world, self, t);
+  state_->last_t = t;
 }
 
-const Decision* PlannerEgoDriver::last_decision() const {
-  return state_->decision ? &*state_->decision : nullptr;
-}
+const Decision* PlannerEgoDriver::last_decision() const { return state_->loop.last_decision(); }
+
 std::shared_ptr<const PlanningStats> PlannerEgoDriver::stats() const { return state_->stats; }
 
 Control PlannerEgoDriver::Act(const World& world, std::size_t self, double t) {
   State& st = *state_;
   if (t > st.last_t) {
-    st.last_t = t;
-    const World::Vehicle& ego = world.vehicle(self);
-    PlanningInput in = st.Track(world, self, t);
-    if (st.decision) in.previous = PreviousDecision{st.decision->policy, st.decision->target_lane};
-
-    Decision d;
-    try {
-      d = st.planner->RunOnce(in, Deadline::In(st.deadline_s));
-    } catch (const PlanningInputError& e) {
-      ++st.stats->input_errors;
-      d = st.planner->Fallback(in, std::string("input refused: ") + e.what());
-    }
+    Observe(world, self, t);
+    const EgoCycle cycle = st.loop.Plan(t);
+    const Decision& d = cycle.decision;
+    st.stats->input_errors += cycle.input_rejected ? 1 : 0;
     st.stats->planning_ms.push_back(1e3 * d.planning_seconds);
     st.stats->fallbacks += d.fallback ? 1 : 0;
     st.stats->no_safe_policy += d.no_safe_policy ? 1 : 0;
     st.stats->deadline_hits += d.deadline_hit ? 1 : 0;
-    const bool same = st.decision && st.decision->policy == d.policy &&
-                      st.decision->fallback == d.fallback && st.executing;
-    if (!same) {
-      st.executing = MakeDecisionDriver(st.planner->config(), d, st.desired_speed, ego.state.speed);
-    }
-    st.decision = std::move(d);
+    st.executor.Execute(d, world.vehicle(self).state.speed);
   }
-  return st.executing->Act(world, self, t);
+  return st.executor.Act(world, self, t);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -325,7 +325,7 @@ EpisodeMetrics RunRecordedEpisode(const std::vector<Recording>& recordings,
          f < episode.from; ++f) {
       std::size_t self = 0;
       const World seen(&road, LogVehicles(rec, road, f, episode.track, &self));
-      ego->Observe(seen, self);
+      ego->Observe(seen, self, static_cast<double>(f - episode.from) * kDt);
     }
     planner_ego = ego.get();
     stats = ego->stats();

@@ -14,6 +14,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include "mpdm/forward_sim/simulator.h"
+#include "mpdm/planner/ego_loop.h"
 #include "mpdm/planner/planner.h"
 #include "mpdm/traffic/scenario.h"
 #include "mpdm/traffic/traffic_simulation.h"
@@ -188,11 +189,11 @@ struct PlanningStats {
 // their mean and maximum).
 void AddPlanningStats(const PlanningStats& stats, EpisodeMetrics& m);
 
-// The planner-driven ego as a Driver: re-plans every 0.1 s with histories it records itself and
-// executes the decision (MakeDecisionDriver), keeping the executing driver while the decision
-// stays the same. When the planner refuses the input (the ego off the road at a lane's end), the
-// flagged fallback is executed and counted. Not clonable (it owns the planner): Clone throws
-// std::logic_error.
+// The planner-driven ego as a Driver: the ego loop the DDS planner node runs (planner/ego_loop.h)
+// with the simulated world as its sensor. Every 0.1 s the whole world is one frame of samples
+// for the tracker (as the DDS simulator node publishes it), the loop plans (the flagged fallback
+// when the planner refuses the input, counted) and the DecisionExecutor executes the decision.
+// Not clonable (it owns the planner): Clone throws std::logic_error.
 class PlannerEgoDriver : public Driver {
  public:
   PlannerEgoDriver(std::unique_ptr<MpdmPlanner> planner, const Road* road, double desired_speed,
@@ -202,10 +203,10 @@ class PlannerEgoDriver : public Driver {
   std::unique_ptr<Driver> Clone() const override;
   std::string name() const override { return "mpdm"; }
 
-  // Records the scene into the histories without planning: a tracker running before the planner
-  // takes over (a recorded ego's first 2 s), so the first cycle sees full histories. Call once
-  // per 0.1 s frame, before the first Act.
-  void Observe(const World& world, std::size_t self);
+  // Gives the tracker the frame at time `t` without planning: a tracker running before the
+  // planner takes over (a recorded ego's first 2 s), so the first cycle sees full histories. Call
+  // once per 0.1 s frame, with increasing t, before the first Act.
+  void Observe(const World& world, std::size_t self, double t);
 
   const Decision* last_decision() const;
   std::shared_ptr<const PlanningStats> stats() const;

@@ -1,19 +1,13 @@
 #pragma once
-// The nodes of the planner service, free of main() (cli/node_command.cc runs them):
-//   PlannerNode  states in, BehaviorPrediction and PlannerDecision out, at the planning rate;
-//   ReplayNode   an NGSIM recording played as states (one vehicle as the ego);
-//   SimNode      generated traffic in closed loop with the ego driven by the received decisions.
-// Each Run() blocks until its work ends or Stop() is called (from any thread, e.g. a signal
-// watcher); Stop() wakes it through a guard condition, so shutdown takes no longer than the
-// current planning cycle or simulation step.
-//
-// Timing (docs/dds.md): a source writes each frame's vehicles first, then the ego; the ego sample
-// triggers the planning cycle (at most twice the planning rate), so the decision follows a frame
-// by the planning time alone. Without a new ego sample for a period the cycle runs on the planning
-// clock: it publishes a flagged fallback when the inputs are stale.
+// The sources that feed the planner service in tests, demos and evaluations (target
+// mpdm::dds_sources, which links the traffic generator and the closed-loop evaluation; the
+// service itself, planner_node.h, does not):
+//   ReplayNode  a recording played as states (one vehicle as the ego);
+//   SimNode     generated traffic in closed loop with the ego driven by the received decisions;
+//   LoadRoad    the road a node works on, named as the CLI's --road names it.
+// Each Run() blocks until its work ends or Stop() is called (from any thread).
 
 #include <cstdint>
-#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -21,18 +15,10 @@
 #include "mpdm/common/recording.h"
 #include "mpdm/common/road.h"
 #include "mpdm/dds/convert.h"
-#include "mpdm/dds/topics.h"
-#include "mpdm/dds/tracker.h"
-#include "mpdm/planner/planner.h"
+#include "mpdm/dds/node_options.h"
+#include "mpdm/planner/config.h"
 
 namespace mpdm::dds {
-
-struct NodeOptions {
-  int domain = 0;  // DDS domain id (0..230 with the loopback configuration's port scheme)
-  double state_deadline_s = kDefaultStateDeadlineS;  // offered / requested on the state topics
-  double log_interval_s = 1.0;  // one status line per this many seconds (<= 0: none)
-  std::function<void(const std::string&)> log;  // where status lines go (empty: nowhere)
-};
 
 // The road a node works on, from the text the CLI's --road takes:
 //   "sim:NAME"       the road SimNode drives on for scenario NAME (SimRoad);
@@ -45,45 +31,6 @@ Road LoadRoad(const std::string& spec);
 // SimNode's road for a scenario: the closed-loop evaluation's (the scenario's section with its
 // ramps, extended downstream by plain main lanes; evaluation/closed_loop.h).
 Road SimRoad(const std::string& scenario);
-
-struct PlannerNodeOptions {
-  NodeOptions node;
-  double rate_hz = 10.0;              // planning clock, > 0
-  double planning_deadline_s = 0.06;  // per RunOnce, > 0 (a cut cycle is flagged deadline_hit)
-  TrackerOptions tracker;
-  double desired_speed = 29.0;  // m/s, the ego's cruise speed
-  RoutePreference route;
-};
-
-struct PlannerNodeStats {
-  long cycles = 0;           // decisions published
-  long fallbacks = 0;        // ... of which flagged fallbacks
-  long planning_errors = 0;  // cycles whose input the planner rejected (then a fallback)
-  long ego_samples = 0, vehicle_samples = 0;  // valid samples received
-  DropCounters drops;
-  long ego_deadline_missed = 0, vehicle_deadline_missed = 0;  // DDS status counts
-  std::size_t vehicles = 0;                                   // tracked now
-  double last_cycle_s = 0, max_cycle_s = 0;                   // wall time of a cycle
-  std::string last_decision;  // e.g. "LK-keep lane 3" or "fallback (ego stale: ...)"
-};
-
-class PlannerNode {
- public:
-  // Creates the participant, topics, readers and writers on options.node.domain; the planner is
-  // Init'ed on `road`. Throws DdsError, std::invalid_argument (bad options, null planner).
-  PlannerNode(std::unique_ptr<MpdmPlanner> planner, Road road, PlannerNodeOptions options);
-  ~PlannerNode();
-  PlannerNode(const PlannerNode&) = delete;
-  PlannerNode& operator=(const PlannerNode&) = delete;
-
-  void Run();
-  void Stop();
-  PlannerNodeStats stats() const;  // a consistent snapshot, from any thread
-
- private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
-};
 
 struct ReplayNodeOptions {
   NodeOptions node;
@@ -127,6 +74,9 @@ struct SimNodeOptions {
   // A decision older than this (wall time) no longer drives the ego, which then keeps its lane
   // (lane keeping at the scenario's free-flow speed).
   double decision_timeout_s = 0.5;
+  // The planner's configuration, whose executor (DecisionExecutor) drives the ego: the decisions
+  // are executed as the planner's rollouts simulated them.
+  PlannerConfig planner;
 };
 
 struct SimMetrics {

@@ -1,13 +1,83 @@
-#include "mpdm/dds/tracker.h"
+#include "mpdm/planner/tracker.h"
 
 #include <cmath>
-
 #include <cstdio>
+#include <set>
 #include <stdexcept>
 
 #include "mpdm/common/error.h"
 
-namespace mpdm::dds {
+namespace mpdm {
+namespace {
+
+bool AllFinite(std::initializer_list<double> values) {
+  for (double v : values) {
+    if (!std::isfinite(v)) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+StateSample SampleOf(const World::Vehicle& v, double stamp) {
+  return {
+      .id = v.id, .stamp = stamp, .state = v.state, .shape = v.shape, .lane_id = v.pose.lane_id};
+}
+
+const char* ToString(DropReason reason) {
+  switch (reason) {
+    case DropReason::kNonFinite:
+      return "non_finite";
+    case DropReason::kAbsurdSpeed:
+      return "absurd_speed";
+    case DropReason::kAbsurdAccel:
+      return "absurd_accel";
+    case DropReason::kAbsurdShape:
+      return "absurd_shape";
+    case DropReason::kUnknownLane:
+      return "unknown_lane";
+    case DropReason::kDuplicateStamp:
+      return "duplicate_stamp";
+    case DropReason::kOutOfOrder:
+      return "out_of_order";
+    case DropReason::kCount:
+      break;
+  }
+  return "?";
+}
+
+long DropCounters::total() const {
+  long n = 0;
+  for (long c : by_reason) n += c;
+  return n;
+}
+
+std::string DropCounters::Summary() const {
+  std::string out;
+  for (int i = 0; i < kDropReasonCount; ++i) {
+    if (by_reason[i] == 0) continue;
+    if (!out.empty()) out += ' ';
+    out += ToString(static_cast<DropReason>(i));
+    out += '=' + std::to_string(by_reason[i]);
+  }
+  return out.empty() ? "none" : out;
+}
+
+std::optional<DropReason> CheckSample(const StateSample& s, const Road& road) {
+  const VehicleState& v = s.state;
+  if (!AllFinite({s.stamp, v.x, v.y, v.heading, v.speed, v.accel, v.curvature, s.shape.length,
+                  s.shape.width})) {
+    return DropReason::kNonFinite;
+  }
+  if (v.speed < 0 || v.speed > kMaxSpeed) return DropReason::kAbsurdSpeed;
+  if (std::abs(v.accel) > kMaxAccel) return DropReason::kAbsurdAccel;
+  if (s.shape.length <= 0 || s.shape.length > kMaxSize || s.shape.width <= 0 ||
+      s.shape.width > kMaxSize) {
+    return DropReason::kAbsurdShape;
+  }
+  if (s.lane_id != 0 && !road.HasLane(s.lane_id)) return DropReason::kUnknownLane;
+  return std::nullopt;
+}
 
 SceneTracker::SceneTracker(const Road* road, TrackerOptions options)
     : road_(road), options_(options) {
@@ -25,7 +95,8 @@ bool SceneTracker::Accept(Track& track, bool fresh, const StateSample& sample, s
     drops_.Count(*reason);
     return false;
   }
-  if (fresh || track.writer != writer) {
+  const bool restart = fresh || track.writer != writer;
+  if (restart) {
     // A new source (or a restarted one) has its own clock: its stamps are not comparable.
     track = Track();
     track.id = sample.id;
@@ -42,6 +113,9 @@ bool SceneTracker::Accept(Track& track, bool fresh, const StateSample& sample, s
     }
   }
   track.last_rx = now;
+  // Projected near the last position (a hint), as the vehicle moves on.
+  const Eigen::Vector2d xy(sample.state.x, sample.state.y);
+  track.s = restart ? road_->reference().Project(xy).s : road_->reference().Project(xy, track.s).s;
   track.shape = sample.shape;
   track.stamps.push_back(sample.stamp);
   track.states.push_back(sample.state);
@@ -98,24 +172,32 @@ std::optional<std::string> SceneTracker::Staleness(double now) const {
   return std::nullopt;
 }
 
-TrackedVehicle SceneTracker::ToTracked(const Track& track) const {
-  return {.id = track.id, .shape = track.shape, .history = track.states};
+void SceneTracker::ObserveFrame(const World& world, std::size_t ego, double stamp) {
+  CheckArgument(ego < world.size(), "SceneTracker::ObserveFrame", "no vehicle at the ego's index");
+  std::set<std::int64_t> present;
+  for (std::size_t i = 0; i < world.size(); ++i) {
+    const World::Vehicle& v = world.vehicle(i);
+    if (i == ego) {
+      AddEgo(SampleOf(v, stamp), 0, stamp);
+    } else {
+      present.insert(v.id);
+      AddVehicle(SampleOf(v, stamp), 0, stamp);
+    }
+  }
+  std::erase_if(vehicles_, [&](const auto& kv) { return !present.contains(kv.first); });
 }
 
 PlanningInput SceneTracker::Input() const {
   if (!ego_) throw std::logic_error("SceneTracker::Input: no ego state yet");
   PlanningInput input;
   input.stamp = ego_->stamps.back();
-  input.ego = ToTracked(*ego_);
+  input.ego = {.id = ego_->id, .shape = ego_->shape, .history = ego_->states};
   input.vehicles.reserve(vehicles_.size());
-  const VehicleState& ego = input.ego.now();
   for (const auto& [id, track] : vehicles_) {
-    if (id == ego_->id) continue;
-    TrackedVehicle v = ToTracked(track);
-    if (std::hypot(v.now().x - ego.x, v.now().y - ego.y) > options_.sensing_range) continue;
-    input.vehicles.push_back(std::move(v));
+    if (id == ego_->id || std::abs(track.s - ego_->s) > options_.sensing_range) continue;
+    input.vehicles.push_back({.id = id, .shape = track.shape, .history = track.states});
   }
   return input;
 }
 
-}  // namespace mpdm::dds
+}  // namespace mpdm
