@@ -254,8 +254,8 @@ void AppendSegment(std::span<const HighDTrackRow> rows, double frame_rate, const
   const double t1 = time_of(rows.back().frame);
   // Grid frame k is at (k - 1) * 0.1 s; a grid time within 1e-9 s of a file frame is on it.
   constexpr double kEps = 1e-9;
-  const auto k_first = static_cast<std::int64_t>(std::ceil(t0 / kNgsimFrameSeconds - kEps)) + 1;
-  const auto k_last = static_cast<std::int64_t>(std::floor(t1 / kNgsimFrameSeconds + kEps)) + 1;
+  const auto k_first = static_cast<std::int64_t>(std::ceil(t0 / kFrameSeconds - kEps)) + 1;
+  const auto k_last = static_cast<std::int64_t>(std::floor(t1 / kFrameSeconds + kEps)) + 1;
   if (k_last < k_first) return;  // too short to hold a grid frame
 
   Track track;
@@ -268,7 +268,7 @@ void AppendSegment(std::span<const HighDTrackRow> rows, double frame_rate, const
   std::size_t i = 0;
   double heading = 0.0;
   for (std::int64_t k = k_first; k <= k_last; ++k) {
-    const double t = static_cast<double>(k - 1) * kNgsimFrameSeconds;
+    const double t = static_cast<double>(k - 1) * kFrameSeconds;
     while (i + 2 < rows.size() && time_of(rows[i + 1].frame) <= t + kEps) ++i;
     const HighDTrackRow& a = rows[i];
     const HighDTrackRow& b = rows[std::min(i + 1, rows.size() - 1)];

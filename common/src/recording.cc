@@ -57,10 +57,8 @@ Track BuildTrack(const NgsimTable& table, std::span<const std::size_t> rows, int
     x[i] = r.local_y * kFeetToMeters - 0.5 * track.length;  // front centre -> centre
     y[i] = -r.local_x * kFeetToMeters;
   }
-  const SmoothedSignal sx =
-      SmoothSavitzkyGolay(x, kNgsimFrameSeconds, options.smoothing_half_window);
-  const SmoothedSignal sy =
-      SmoothSavitzkyGolay(y, kNgsimFrameSeconds, options.smoothing_half_window);
+  const SmoothedSignal sx = SmoothSavitzkyGolay(x, kFrameSeconds, options.smoothing_half_window);
+  const SmoothedSignal sy = SmoothSavitzkyGolay(y, kFrameSeconds, options.smoothing_half_window);
   track.points.resize(n);
   double heading = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
@@ -139,7 +137,7 @@ const TrackPoint* Track::At(std::int32_t frame) const {
 }
 
 double Recording::duration_s() const {
-  return tracks.empty() ? 0.0 : (last_frame - first_frame) * kNgsimFrameSeconds;
+  return tracks.empty() ? 0.0 : (last_frame - first_frame) * kFrameSeconds;
 }
 
 std::size_t Recording::FrameCount() const {

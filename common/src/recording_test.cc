@@ -31,7 +31,7 @@ class TableBuilder {
       r.vehicle_id = id;
       r.frame_id = f;
       r.local_x = lateral(f);
-      r.local_y = y0 + speed_fps * (f - first) * kNgsimFrameSeconds;
+      r.local_y = y0 + speed_fps * (f - first) * kFrameSeconds;
       r.length = length_ft;
       r.location = location;
       table_.rows.push_back(r);

@@ -5,6 +5,7 @@
 #include <mutex>
 
 #include "mpdm/common/error.h"
+#include "mpdm/common/units.h"
 #include "mpdm/dds/sources.h"
 #include "mpdm/evaluation/closed_loop.h"
 #include "mpdm/forward_sim/simulator.h"
@@ -18,7 +19,6 @@ using internal::Now;
 
 namespace {
 
-constexpr double kStepS = 0.1;
 constexpr dds_attach_t kDecisionToken = 2;
 
 // The latest decision and when it arrived, shared between the node and the ego's driver.
@@ -153,8 +153,8 @@ SimMetrics SimNode::Run() {
   EgoMetricsRecorder recorder(m.ego_id, ClosedLoopOptions{}.hard_brake, traffic.world());
   TrafficCounters counters;
   SimMetrics& metrics = m.metrics;
-  const long steps = std::lround(m.options.seconds / kStepS);
-  const double period = kStepS / m.options.rate;
+  const long steps = std::lround(m.options.seconds / kFrameSeconds);
+  const double period = kFrameSeconds / m.options.rate;
   const double t0 = traffic.time();
   double next = Now();
   const auto wake = [&] { m.TakeDecisions(); };

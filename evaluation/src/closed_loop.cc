@@ -17,7 +17,7 @@
 namespace mpdm {
 namespace {
 
-constexpr double kDt = kNgsimFrameSeconds;
+constexpr double kDt = kFrameSeconds;
 
 }  // namespace
 

@@ -17,7 +17,7 @@ class OraclePredictor : public BehaviorPredictor {
                   std::shared_ptr<const std::int32_t> frame, double horizon_s)
       : recording_(&recording),
         frame_(std::move(frame)),
-        horizon_frames_(static_cast<std::int32_t>(std::lround(horizon_s / kNgsimFrameSeconds))) {
+        horizon_frames_(static_cast<std::int32_t>(std::lround(horizon_s / kFrameSeconds))) {
     CheckArgument(frame_ != nullptr, "MakeOraclePredictor", "frame must not be null");
     CheckArgument(std::isfinite(horizon_s) && horizon_s > 0, "MakeOraclePredictor",
                   "horizon_s must be positive");

@@ -19,8 +19,8 @@
 namespace mpdm {
 namespace {
 
-constexpr std::size_t kEgo = 0;                          // the ego's index in every rollout world
-constexpr double kExecutionPeriod = kNgsimFrameSeconds;  // MakeDecisionDriver is called every cycle
+constexpr std::size_t kEgo = 0;                     // the ego's index in every rollout world
+constexpr double kExecutionPeriod = kFrameSeconds;  // MakeDecisionDriver is called every cycle
 
 double WrapAngle(double a) { return std::remainder(a, 2.0 * M_PI); }
 

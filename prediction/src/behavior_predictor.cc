@@ -6,13 +6,12 @@
 #include <utility>
 
 #include "mpdm/common/error.h"
+#include "mpdm/common/units.h"
 #include "mpdm/prediction/training.h"
 #include "scene_batch.h"
 
 namespace mpdm {
 namespace {
-
-constexpr double kFrameSeconds = 0.1;
 
 bool Finite(const ObservedState& o) {
   return std::isfinite(o.s) && std::isfinite(o.d) && std::isfinite(o.v_long) &&
@@ -127,10 +126,8 @@ class NetworkPredictor final : public BehaviorPredictor {
     }
     if (targets_.empty()) return out;
     BuildSceneBatch(road, scene_, targets_, model_.normalization, model_.net->needs_grid(), batch_);
-    model_.net->Forward(batch_, logits_);
-    // As PredictSamples does, so that the planner gets the probabilities `mpdm eval` scores.
-    logits_ /= static_cast<float>(model_.temperature);
-    nn::Softmax<float>(logits_, probs_);
+    // PredictSamples' path, so that the planner gets the probabilities `mpdm eval` scores.
+    PredictProbabilities(model_, batch_, logits_, probs_);
     for (std::size_t k = 0; k < targets_.size(); ++k) {
       const std::size_t i = targets_[k];
       const std::array<bool, kBehaviors> exists = ExistingBehaviors(road, vehicles[i]);

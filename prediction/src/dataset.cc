@@ -16,6 +16,7 @@
 #include <type_traits>
 
 #include "mpdm/common/error.h"
+#include "mpdm/common/units.h"
 #include "scene_batch.h"
 
 namespace mpdm {
@@ -267,7 +268,7 @@ BehaviorDataset BehaviorDataset::Build(std::vector<Recording> recordings,
           const Behavior label = ttlc_frames <= kPredictionWindow
                                      ? (c.left() ? Behavior::kLeft : Behavior::kRight)
                                      : Behavior::kLaneKeep;
-          add_sample(t, event, label, static_cast<float>(ttlc_frames * 0.1));
+          add_sample(t, event, label, static_cast<float>(ttlc_frames * kFrameSeconds));
         }
       }
       // highD: frames where the centre passes a dividing line at all (held or not). The

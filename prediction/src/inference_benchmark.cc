@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "mpdm/common/units.h"
 #include "mpdm/prediction/behavior_predictor.h"
 #include "mpdm/prediction/models.h"
 
@@ -109,7 +110,7 @@ TrafficScene MakeTrafficScene(int vehicles, std::uint64_t seed) {
     VehicleHistory h;
     h.id = i + 1;
     for (int k = 0; k < kHistoryFrames; ++k) {
-      const double t = 0.1 * (k - (kHistoryFrames - 1));
+      const double t = kFrameSeconds * (k - (kHistoryFrames - 1));
       h.states.push_back(Observe(scene.road, s + v_long * t, d + v_lat * t, v_long, v_lat, 0.0));
     }
     scene.vehicles.push_back(std::move(h));

@@ -190,19 +190,27 @@ BehaviorMetrics ComputeMetrics(const std::vector<PredictionRow>& rows) {
 
 namespace {
 
+// log softmax(log p / T), by log-sum-exp: the temperature applied to probabilities, as the
+// models apply it to their logits (PredictProbabilities).
+std::array<double, kBehaviors> TemperedLogProbabilities(const std::array<double, kBehaviors>& p,
+                                                        double temperature) {
+  std::array<double, kBehaviors> z;
+  double top = -std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < z.size(); ++k) {
+    z[k] = std::log(std::max(p[k], kFloor)) / temperature;
+    top = std::max(top, z[k]);
+  }
+  double lse = 0;
+  for (const double v : z) lse += std::exp(v - top);
+  const double log_norm = top + std::log(lse);
+  for (double& v : z) v -= log_norm;
+  return z;
+}
+
 double NllAt(const std::vector<PredictionRow>& rows, double temperature) {
   double sum = 0;
   for (const PredictionRow& r : rows) {
-    std::array<double, kBehaviors> z;
-    double top = -std::numeric_limits<double>::infinity();
-    for (int k = 0; k < kBehaviors; ++k) {
-      z[static_cast<std::size_t>(k)] =
-          std::log(std::max(r.p[static_cast<std::size_t>(k)], kFloor)) / temperature;
-      top = std::max(top, z[static_cast<std::size_t>(k)]);
-    }
-    double lse = 0;
-    for (const double v : z) lse += std::exp(v - top);
-    sum += -(z[static_cast<std::size_t>(r.label)] - top - std::log(lse));
+    sum -= TemperedLogProbabilities(r.p, temperature)[static_cast<std::size_t>(r.label)];
   }
   return sum / static_cast<double>(std::max<std::size_t>(rows.size(), 1));
 }
@@ -232,12 +240,8 @@ double FitTemperature(const std::vector<PredictionRow>& rows) {
 void ApplyTemperature(std::vector<PredictionRow>& rows, double temperature) {
   MPDM_CHECK_ARGUMENT(temperature > 0 && std::isfinite(temperature), "temperature", "must be > 0");
   for (PredictionRow& r : rows) {
-    double sum = 0;
-    for (double& p : r.p) {
-      p = std::pow(std::max(p, kFloor), 1.0 / temperature);
-      sum += p;
-    }
-    for (double& p : r.p) p /= sum;
+    const std::array<double, kBehaviors> log_p = TemperedLogProbabilities(r.p, temperature);
+    for (std::size_t k = 0; k < log_p.size(); ++k) r.p[k] = std::exp(log_p[k]);
   }
 }
 

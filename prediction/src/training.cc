@@ -6,10 +6,8 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <map>
 #include <numeric>
 #include <random>
-#include <set>
 #include <set>
 #include <thread>
 
@@ -348,6 +346,14 @@ TrainResult TrainBehaviorModel(const BehaviorDataset& ds, const TrainOptions& op
   return result;
 }
 
+void PredictProbabilities(const BehaviorModel& model, const BehaviorBatch& batch,
+                          nn::Matrix<float>& logits, nn::Matrix<float>& probs) {
+  MPDM_CHECK_ARGUMENT(model.net != nullptr, "model", "has no network");
+  model.net->Forward(batch, logits);
+  logits /= static_cast<float>(model.temperature);
+  nn::Softmax<float>(logits, probs);
+}
+
 std::vector<PredictionRow> PredictSamples(const BehaviorModel& model, const BehaviorDataset& ds,
                                           const std::vector<std::size_t>& ids,
                                           double* seconds_per_sample, int batch_size) {
@@ -361,9 +367,7 @@ std::vector<PredictionRow> PredictSamples(const BehaviorModel& model, const Beha
     const std::size_t n = std::min(ids.size() - b, static_cast<std::size_t>(batch_size));
     ds.Gather(std::span(ids).subspan(b, n), model.normalization, batch, model.net->needs_grid());
     const Clock::time_point t0 = Clock::now();
-    model.net->Forward(batch, logits);
-    logits /= static_cast<float>(model.temperature);
-    nn::Softmax<float>(logits, probs);
+    PredictProbabilities(model, batch, logits, probs);
     net_seconds += Seconds(t0);
     for (std::size_t i = 0; i < n; ++i) {
       const BehaviorSample& s = ds.samples()[ids[b + i]];

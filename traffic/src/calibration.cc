@@ -393,7 +393,7 @@ std::vector<LaneChangeObservation> AnalyseLaneChanges(const Recording& recording
   for (const LaneCrossing& c : crossings) frames_of[c.track].push_back(c.frame);
   for (auto& [track, frames] : frames_of) std::sort(frames.begin(), frames.end());
 
-  const double dt = kNgsimFrameSeconds;
+  const double dt = kFrameSeconds;
   const auto window = static_cast<std::int32_t>(std::lround(options.window_s / dt));
   std::vector<LaneChangeObservation> out;
   for (const LaneCrossing& c : crossings) {
@@ -564,8 +564,8 @@ NoiseEstimate EstimateMeasurementNoise(const NgsimTable& raw, int half_window) {
         lon.push_back(raw.rows[order[k]].local_y * kFeetToMeters);
         lat.push_back(raw.rows[order[k]].local_x * kFeetToMeters);
       }
-      const SmoothedSignal slon = SmoothSavitzkyGolay(lon, kNgsimFrameSeconds, half_window);
-      const SmoothedSignal slat = SmoothSavitzkyGolay(lat, kNgsimFrameSeconds, half_window);
+      const SmoothedSignal slon = SmoothSavitzkyGolay(lon, kFrameSeconds, half_window);
+      const SmoothedSignal slat = SmoothSavitzkyGolay(lat, kFrameSeconds, half_window);
       for (std::size_t k = 0; k < lon.size(); ++k) {
         sx += (lon[k] - slon.value[k]) * (lon[k] - slon.value[k]);
         sy += (lat[k] - slat.value[k]) * (lat[k] - slat.value[k]);

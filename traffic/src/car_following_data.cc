@@ -200,7 +200,7 @@ DtwTable ReadDtwFile(const std::string& path) {
 
 std::vector<CarFollowingEpisode> DtwEpisodes(const DtwTable& table,
                                              const CarFollowingOptions& options) {
-  constexpr double kDt = 0.1;  // the files' time stamps are in 0.1 s
+  constexpr double kDt = kFrameSeconds;  // the files' time stamps are in frames
   const std::size_t min_samples = MinSamples(options, kDt);
   std::vector<CarFollowingEpisode> out;
   const auto emit = [&](std::size_t begin, std::size_t end) {
@@ -245,7 +245,7 @@ std::vector<CarFollowingEpisode> HeadwayEpisodes(const NgsimTable& table,
   if (!table.Has(NgsimColumn::kSpaceHeadway)) {
     throw InputError(table.source + ": no Space_Headway column, no leader can be reconstructed");
   }
-  const double dt = kNgsimFrameSeconds;
+  const double dt = kFrameSeconds;
   const std::size_t min_samples = MinSamples(options, dt);
   const auto margin = static_cast<std::ptrdiff_t>(std::lround(options.lane_change_margin_s / dt));
 

@@ -16,7 +16,7 @@ namespace mpdm {
 
 namespace {
 
-constexpr double kDt = kNgsimFrameSeconds;
+constexpr double kDt = kFrameSeconds;
 constexpr double kNoTimeHeadway = 9999.99;  // NGSIM's value for "no headway"
 constexpr double kStoppedFtPerS = 0.1;
 // Global frame: a state-plane-like origin (ft) and the direction of travel, -30 degrees.

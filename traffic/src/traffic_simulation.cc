@@ -18,7 +18,7 @@ namespace mpdm {
 
 namespace {
 
-constexpr double kDt = kNgsimFrameSeconds;
+constexpr double kDt = kFrameSeconds;
 // A vehicle off every lane strip for this long (s) has left the road and is taken out.
 constexpr double kOffRoadLimit = 3.0;
 // Entry gap acceptance: at most this share of the comfortable deceleration at entry, at a speed
@@ -351,8 +351,8 @@ void TrafficSimulation::Step(TrafficCounters& c) {
     // as the closed-loop evaluation's is).
     const bool on_offramp =
         v.pose.lane_id != 0 && road.lane(v.pose.lane_id).kind == LaneKind::kOffRamp;
-    const double end = on_offramp ? std::min(road_length, road.lane(v.pose.lane_id).s_end)
-                                   : road_length;
+    const double end =
+        on_offramp ? std::min(road_length, road.lane(v.pose.lane_id).s_end) : road_length;
     const bool at_end = v.pose.s + 0.5 * v.shape.length >= end;
     vi.off_road_s = v.pose.lane_id == 0 ? vi.off_road_s + kDt : 0.0;
     if (at_end) {

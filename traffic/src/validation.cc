@@ -181,7 +181,7 @@ TrafficSamples TrafficSamplesFromTable(const NgsimTable& table,
   const bool neighbours_from_table = table.Has(NgsimColumn::kPreceding) &&
                                      table.Has(NgsimColumn::kFollowing) &&
                                      table.Has(NgsimColumn::kLaneId);
-  const double dt = kNgsimFrameSeconds;
+  const double dt = kFrameSeconds;
   const auto lookback = static_cast<std::int32_t>(std::lround(options.max_action_lookback_s / dt));
   const auto settle = static_cast<std::int32_t>(std::lround(3.0 / dt));
 

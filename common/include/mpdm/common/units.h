@@ -5,7 +5,9 @@ namespace mpdm {
 
 inline constexpr double kFeetToMeters = 0.3048;
 inline constexpr double kMetersToFeet = 1.0 / kFeetToMeters;
-inline constexpr double kNgsimFrameSeconds = 0.1;  // NGSIM's 10 Hz
+// The one frame period: NGSIM's 10 Hz, highD resampled to it (highd.h), the simulation step, the
+// planning cycle and the prediction's history spacing.
+inline constexpr double kFrameSeconds = 0.1;
 inline constexpr double kMphToMetersPerSecond = 0.44704;
 
 }  // namespace mpdm

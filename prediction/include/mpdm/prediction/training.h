@@ -24,6 +24,12 @@ struct BehaviorModel {
   std::map<std::string, std::string> metadata;  // as stored in the file
 };
 
+// The served probabilities of a batch: softmax(net(batch) / temperature), one row per target.
+// The one path from logits to probabilities, for evaluation (PredictSamples) and the planner's
+// predictor alike; `logits` is scratch. Precondition: model.net (std::invalid_argument).
+void PredictProbabilities(const BehaviorModel& model, const BehaviorBatch& batch,
+                          nn::Matrix<float>& logits, nn::Matrix<float>& probs);
+
 // safetensors with metadata: model kind and sizes (mpdm.*), "normalization" (JSON),
 // "temperature", "protocol_version", "training_data" (a digest), "command", and
 // "parameters_sha256" (a digest of every tensor's values, checked on load).

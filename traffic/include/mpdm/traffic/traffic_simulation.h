@@ -32,7 +32,7 @@ class TrafficSimulation {
   TrafficSimulation(const TrafficSimulation&) = delete;
   TrafficSimulation& operator=(const TrafficSimulation&) = delete;
 
-  // One step of kNgsimFrameSeconds: arrivals and entries, the closed-loop step of every driver,
+  // One step of kFrameSeconds: arrivals and entries, the closed-loop step of every driver,
   // lane-change events, collisions, departures. Counts into `counters`. Throws SimulationError
   // naming the vehicle on a non-finite state.
   void Step(TrafficCounters& counters);
