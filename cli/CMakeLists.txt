@@ -24,6 +24,10 @@ foreach(group IN ITEMS "planner:plan_command.cc" "evaluation:closed_loop_command
     target_compile_definitions(mpdm PRIVATE MPDM_HAVE_${stem_upper})
   endif()
 endforeach()
+if(TARGET mpdm_planner)
+  # The planning scenes of `mpdm plan` (files and recording frames in, decisions out as JSON).
+  target_sources(mpdm PRIVATE scene_io.cc)
+endif()
 if(TARGET mpdm_evaluation AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/demo_command.cc)
   # The drawing of the demos (frames, timeline, summary), a library so that it is unit-tested.
   add_library(mpdm_demo_render STATIC demo_render.cc)

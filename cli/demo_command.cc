@@ -20,7 +20,7 @@
 #include "mpdm/evaluation/closed_loop.h"
 #include "mpdm/evaluation/recorded_closed_loop.h"
 #include "mpdm/forward_sim/collision.h"
-#include "mpdm/planner/scene_io.h"
+#include "mpdm/forward_sim/recorded_state.h"
 #include "mpdm/traffic/scenario.h"
 #include "plan_options.h"
 #include "progress.h"
@@ -37,7 +37,7 @@ DemoOutputOptions OutputOptions(const ParsedArgs& args) {
   o.dir = args.Get("--out");
   o.png_every = static_cast<int>(args.GetInt("--every"));
   const double gif_dt = args.GetDouble("--gif-every");
-  o.gif_every = static_cast<int>(std::lround(gif_dt / kNgsimFrameSeconds));
+  o.gif_every = static_cast<int>(std::lround(gif_dt / kFrameSeconds));
   if (o.png_every < 1) throw UsageError("--every must be at least 1");
   if (!std::isfinite(gif_dt) || o.gif_every < 1) {
     throw UsageError("--gif-every must be at least 0.1 (s)");
@@ -96,7 +96,7 @@ int RunDemo(const ParsedArgs& args) {
   const EpisodeMetrics metrics = RunEpisode(o, 0, [&](const ClosedLoopFrame& f) {
     const World::Vehicle& e = f.world->vehicle(f.ego);
     timeline.Add(f.t, e.state.speed, f.decision);
-    const long step = std::lround(f.t / kNgsimFrameSeconds);
+    const long step = std::lround(f.t / kFrameSeconds);
     if (writer.Wants(step)) {
       DemoScene scene = SceneOfWorld(*f.world, f.ego, kSceneHalfWindow);
       if (f.decision != nullptr) AddDecision(*f.decision, scene);
@@ -135,11 +135,11 @@ std::string DefaultRecording() {
 }
 
 std::int32_t FrameAt(const Recording& rec, double seconds) {
-  return rec.first_frame + static_cast<std::int32_t>(std::lround(seconds / kNgsimFrameSeconds));
+  return rec.first_frame + static_cast<std::int32_t>(std::lround(seconds / kFrameSeconds));
 }
 
 double SecondsAt(const Recording& rec, std::int32_t frame) {
-  return (frame - rec.first_frame) * kNgsimFrameSeconds;
+  return (frame - rec.first_frame) * kFrameSeconds;
 }
 
 std::string Seconds(double s) {
@@ -184,8 +184,8 @@ RecordedEpisode DemoEpisode(const ParsedArgs& args, const std::string& path,
   e.from = args.Has("--from") ? FrameAt(rec, args.GetDouble("--from"))
                               : (e.from != 0 ? e.from : std::min(takeover, track.last_frame()));
   e.to = args.Has("--to") ? FrameAt(rec, args.GetDouble("--to"))
-                          : e.from + static_cast<std::int32_t>(std::lround(
-                                         args.GetDouble("--seconds") / kNgsimFrameSeconds));
+                          : e.from + static_cast<std::int32_t>(
+                                         std::lround(args.GetDouble("--seconds") / kFrameSeconds));
   e.to = std::min(e.to, track.last_frame());
   if (track.At(e.from) == nullptr) {
     throw InputError(path + ": vehicle " + std::to_string(track.vehicle_id) +
@@ -225,7 +225,7 @@ int RunRecorded(const ParsedArgs& args) {
   if (ghost != "none") {
     RecordedClosedLoopOptions g = o;
     g.predictor = ghost == "oracle" ? "oracle" : ResolvePredictor(ghost);
-    Progress progress("demo recorded, ghost mpdm+" + ghost, steps * kNgsimFrameSeconds, "s");
+    Progress progress("demo recorded, ghost mpdm+" + ghost, steps * kFrameSeconds, "s");
     RunRecordedEpisode(recordings, crossings, episode, g, 0, [&](const ClosedLoopFrame& f) {
       ghost_states.push_back(f.world->vehicle(f.ego).state);
       progress.Update(f.t);
@@ -240,8 +240,8 @@ int RunRecorded(const ParsedArgs& args) {
   const double desired = EpisodeDesiredSpeed(o, rec, track);
   DemoWriter writer(OutputOptions(args));
   Timeline timeline;
-  Progress progress("demo recorded, ego " + std::to_string(track.vehicle_id),
-                    steps * kNgsimFrameSeconds, "s");
+  Progress progress("demo recorded, ego " + std::to_string(track.vehicle_id), steps * kFrameSeconds,
+                    "s");
   const std::string agents_line =
       o.agents == AgentMode::kReactive
           ? "others follow the recording, braking for what is tighter than in it (reactive)"
@@ -250,7 +250,7 @@ int RunRecorded(const ParsedArgs& args) {
       RunRecordedEpisode(recordings, crossings, episode, o, 0, [&](const ClosedLoopFrame& f) {
         const World::Vehicle& e = f.world->vehicle(f.ego);
         timeline.Add(f.t, e.state.speed, f.decision);
-        const long step = std::lround(f.t / kNgsimFrameSeconds);
+        const long step = std::lround(f.t / kFrameSeconds);
         const std::int32_t frame = episode.from + static_cast<std::int32_t>(step);
         progress.Update(f.t, f.decision != nullptr ? ToString(f.decision->policy) : "");
         if (!writer.Wants(step)) return;

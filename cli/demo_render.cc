@@ -14,7 +14,6 @@
 #include "mpdm/common/error.h"
 #include "mpdm/common/units.h"
 #include "mpdm/forward_sim/collision.h"
-#include "mpdm/planner/scene_io.h"
 
 namespace mpdm::cli {
 namespace {
@@ -163,12 +162,12 @@ RecordedReplay::RecordedReplay(const Recording& recording, std::vector<LaneCross
 std::optional<std::string> RecordedReplay::LaneChangeTag(std::size_t track, std::int32_t frame,
                                                          double lead_s) const {
   const std::vector<std::int32_t>& frames = crossing_frames_.at(track);
-  const long lead = std::lround(lead_s / kNgsimFrameSeconds);
+  const long lead = std::lround(lead_s / kFrameSeconds);
   for (std::size_t k = 0; k < frames.size(); ++k) {
     const std::string name = crossing_left_[track][k] ? "LCL" : "LCR";
     const long ahead = frames[k] - frame;
     if (ahead > 0 && ahead <= lead) {
-      return name + Format(" in %.1f s", static_cast<double>(ahead) * kNgsimFrameSeconds);
+      return name + Format(" in %.1f s", static_cast<double>(ahead) * kFrameSeconds);
     }
     if (ahead <= 0 && ahead > -kNowFrames) return name + " now";
   }
@@ -189,8 +188,8 @@ std::optional<std::size_t> RecordedReplay::DefaultEgoTrack(double window_s) cons
   // Company: other vehicles within kCompanyRange m along the road, counted once a second over the
   // track's first window_s (a sparse recording has many lane changers driving alone).
   constexpr double kCompanyRange = 100.0;
-  const long window = std::lround(window_s / kNgsimFrameSeconds);
-  const long every = std::lround(1.0 / kNgsimFrameSeconds);
+  const long window = std::lround(window_s / kFrameSeconds);
+  const long every = std::lround(1.0 / kFrameSeconds);
   std::optional<std::size_t> best;
   std::pair<long, std::size_t> best_score{-1, 0};
   for (std::size_t i = 0; i < recording_->tracks.size(); ++i) {
@@ -347,8 +346,7 @@ DemoWriter::DemoWriter(DemoOutputOptions options) : options_(std::move(options))
        std::filesystem::directory_iterator(std::filesystem::path(options_.dir) / "frames", ec)) {
     if (e.path().extension() == ".png") std::filesystem::remove(e.path(), ec);
   }
-  const int delay_cs =
-      static_cast<int>(std::lround(100.0 * kNgsimFrameSeconds * options_.gif_every));
+  const int delay_cs = static_cast<int>(std::lround(100.0 * kFrameSeconds * options_.gif_every));
   gif_ = std::make_unique<viz::GifWriter>(options_.dir + "/demo.gif", options_.width_px,
                                           options_.height_px, delay_cs);
 }

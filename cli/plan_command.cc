@@ -8,8 +8,8 @@
 #include "mpdm/common/error.h"
 #include "mpdm/common/recording.h"
 #include "mpdm/planner/planner.h"
-#include "mpdm/planner/scene_io.h"
 #include "plan_options.h"
+#include "scene_io.h"
 
 namespace mpdm::cli {
 namespace {

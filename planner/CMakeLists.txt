@@ -1,7 +1,7 @@
 # planner: MPDM seeded by behaviour prediction (the decision layer an AV stack links).
 mpdm_add_library(planner
   SOURCES src/config.cc src/reward.cc src/scenario_sampler.cc src/worker_pool.cc src/planner.cc
-          src/tracker.cc src/ego_loop.cc src/scene_io.cc
+          src/tracker.cc src/ego_loop.cc
   DEPS mpdm::policies mpdm::prediction nlohmann_json::nlohmann_json
   PRIVATE_DEPS Threads::Threads)
 

@@ -5,7 +5,9 @@
 #include <set>
 
 #include "mpdm/common/error.h"
+#include "mpdm/common/units.h"
 #include "mpdm/dds/sources.h"
+#include "mpdm/forward_sim/recorded_state.h"
 #include "node_base.h"
 
 namespace mpdm::dds {
@@ -14,22 +16,11 @@ using internal::Now;
 
 namespace {
 
-constexpr double kFrameS = 0.1;  // NGSIM's 10 Hz
-
-// A recorded point as a state: speed and acceleration along the velocity, path curvature from
-// the velocity's turn rate (0 when nearly stopped, where it is noise).
-StateSample ToSample(const Track& track, const TrackPoint& p, double stamp) {
-  const double speed = std::hypot(p.vx, p.vy);
-  const double accel = speed > 0.1 ? (p.vx * p.ax + p.vy * p.ay) / speed : std::hypot(p.ax, p.ay);
-  const double curvature = speed > 1.0 ? (p.vx * p.ay - p.vy * p.ax) / (speed * speed * speed) : 0;
+// A recorded point as a state sample (the one conversion of forward_sim/recorded_state.h).
+StateSample ToSample(const Road& road, const Track& track, const TrackPoint& p, double stamp) {
   return {.id = track.vehicle_id,
           .stamp = stamp,
-          .state = {.x = p.x,
-                    .y = p.y,
-                    .heading = p.heading,
-                    .speed = speed,
-                    .accel = accel,
-                    .curvature = curvature},
+          .state = StateOf(road, p),
           .shape = {.length = track.length, .width = track.width},
           .lane_id = p.lane_id};
 }
@@ -58,7 +49,7 @@ struct ReplayNode::Impl {
     }
     const auto [ego_first, ego_last] = *ego_span;
     const auto frame_at = [&](double s) {
-      return recording.first_frame + static_cast<std::int32_t>(std::lround(s / kFrameS));
+      return recording.first_frame + static_cast<std::int32_t>(std::lround(s / kFrameSeconds));
     };
     first = options.from_s ? frame_at(*options.from_s) : ego_first;
     last = options.to_s ? frame_at(*options.to_s) : ego_last;
@@ -91,7 +82,7 @@ void ReplayNode::Impl::WriteFrame(std::int32_t frame, double stamp) {
   for (const Track& t : recording.tracks) {
     const TrackPoint* p = t.At(frame);
     if (p == nullptr) continue;
-    const StateSample s = ToSample(t, *p, stamp);
+    const StateSample s = ToSample(recording.road, t, *p, stamp);
     if (t.vehicle_id == options.ego_id) {
       ego = s;
       continue;
@@ -126,14 +117,14 @@ ReplayNode::~ReplayNode() = default;
 
 void ReplayNode::Run() {
   Impl& m = *impl_;
-  const double period = kFrameS / m.options.rate;
-  const double window = (m.last - m.first + 1) * kFrameS;
+  const double period = kFrameSeconds / m.options.rate;
+  const double window = (m.last - m.first + 1) * kFrameSeconds;
   double next = Now();
   for (long loop = 0; !m.base.stopped(); ++loop) {
     for (std::int32_t frame = m.first; frame <= m.last; ++frame) {
       if (!m.base.SleepUntil(next)) return;
       // Stamps continue across loops so that they keep increasing for the readers.
-      m.WriteFrame(frame, (frame - m.recording.first_frame) * kFrameS + loop * window);
+      m.WriteFrame(frame, (frame - m.recording.first_frame) * kFrameSeconds + loop * window);
       next += period;
       // After a stall (a suspended process), do not burst to catch up.
       next = std::max(next, Now() - period);

@@ -11,12 +11,12 @@
 #include "mpdm/common/units.h"
 #include "mpdm/evaluation/oracle_predictor.h"
 #include "mpdm/forward_sim/collision.h"
-#include "mpdm/planner/scene_io.h"
+#include "mpdm/forward_sim/recorded_state.h"
 
 namespace mpdm {
 namespace {
 
-constexpr double kDt = kNgsimFrameSeconds;
+constexpr double kDt = kFrameSeconds;
 
 std::int32_t Frames(double seconds) {
   return static_cast<std::int32_t>(std::lround(seconds / kDt));
@@ -175,7 +175,6 @@ World::Vehicle RecordedTraffic::VehicleOf(const Agent& a) const {
   v.id = t.vehicle_id;
   v.shape = {t.length, t.width};
   v.state = StateOf(*road_, p);
-  if (v.state.speed <= 0.5) v.state.accel = p.ax;  // StateOf leaves it 0 at a crawl
   return v;
 }
 

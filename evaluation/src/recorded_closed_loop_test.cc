@@ -6,7 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "mpdm/evaluation/oracle_predictor.h"
-#include "mpdm/planner/scene_io.h"
+#include "mpdm/forward_sim/recorded_state.h"
 #include "mpdm/prediction/batch.h"
 
 namespace mpdm {

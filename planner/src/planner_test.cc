@@ -5,8 +5,6 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "mpdm/planner/scene_io.h"
-
 #include "planner_test_scenes.h"
 
 namespace mpdm {
@@ -105,8 +103,7 @@ TEST_F(PlannerTest, PredictedCutInSlowsDownBeforeItMoves) {
   // With the cut-in predicted the ego is slower 2 s ahead than without, before the other moved.
   ASSERT_EQ(keeps.trajectory.size(), cuts.trajectory.size());
   EXPECT_LT(cuts.trajectory[9].speed, keeps.trajectory[9].speed - 0.5)
-      << ToJson(cuts).dump(1) << "\n"
-      << ToJson(keeps).dump(1);
+      << "cut-in predicted: " << ToString(cuts.policy) << ", not: " << ToString(keeps.policy);
   EXPECT_EQ(cuts.predictions.at(0).id, 7);
   EXPECT_NEAR(cuts.predictions.at(0).p[2], 0.94, 1e-12);
 }

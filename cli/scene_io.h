@@ -1,6 +1,7 @@
 #pragma once
-// Planning scenes in and decisions out, for tools and tests: a frame of a recording with one of
-// its vehicles playing the ego, a JSON scene file, and a decision as JSON.
+// Planning scenes in and decisions out, for the `mpdm plan` tool (not the planner's API): a frame
+// of a recording with one of its vehicles playing the ego, a JSON scene file, and a decision as
+// JSON.
 //
 // Scene file (JSON):
 //   {"road": {"main_lanes": 3, "length": 2000, "lane_width": 3.66, "curvature": 0},
@@ -21,7 +22,7 @@
 #include "mpdm/common/recording.h"
 #include "mpdm/planner/planner.h"
 
-namespace mpdm {
+namespace mpdm::cli {
 
 // A scene with the road it is on (the road must outlive the planner's use of it).
 struct PlanningScene {
@@ -30,12 +31,10 @@ struct PlanningScene {
   std::string description;  // where it came from, for messages
 };
 
-// The world-frame state of a recorded vehicle at a track point (speed, heading, acceleration and
-// path curvature from the smoothed derivatives).
-VehicleState StateOf(const Road& road, const TrackPoint& p);
-
-// The vehicles present at `frame`, the one with `ego_id` as the ego, each with up to 2 s of
-// history. Throws InputError naming the recording when the ego is absent at the frame.
+// The scene the ego loop's tracker (planner/tracker.h) holds at `frame` when the recording's
+// frames up to it are its samples: the vehicle `ego_id` as the ego, the vehicles present at the
+// frame within the sensing range, each with up to 2 s of history. Throws InputError naming the
+// recording when the ego is absent at the frame.
 PlanningInput PlanningInputFromRecording(const Recording& recording, std::int32_t frame,
                                          std::int64_t ego_id);
 
@@ -44,4 +43,4 @@ PlanningScene LoadPlanningScene(const std::string& path);
 
 nlohmann::json ToJson(const Decision& decision);
 
-}  // namespace mpdm
+}  // namespace mpdm::cli

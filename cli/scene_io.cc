@@ -1,26 +1,19 @@
-#include "mpdm/planner/scene_io.h"
+#include "scene_io.h"
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 #include <nlohmann/json.hpp>
 
 #include "mpdm/common/error.h"
+#include "mpdm/common/units.h"
+#include "mpdm/forward_sim/recorded_state.h"
+#include "mpdm/planner/tracker.h"
 
-namespace mpdm {
+namespace mpdm::cli {
 namespace {
-
-TrackedVehicle FromTrack(const Road& road, const Track& track, std::int32_t frame) {
-  TrackedVehicle v;
-  v.id = track.vehicle_id;
-  v.shape.length = track.length;
-  v.shape.width = track.width;
-  for (std::int32_t f = frame - kHistoryFrames + 1; f <= frame; ++f) {
-    if (const TrackPoint* p = track.At(f)) v.history.push_back(StateOf(road, *p));
-  }
-  return v;
-}
 
 double Number(const nlohmann::json& j, const char* key, double fallback) {
   if (!j.contains(key)) return fallback;
@@ -56,41 +49,45 @@ TrackedVehicle VehicleFromJson(const nlohmann::json& j, const std::string& where
 
 }  // namespace
 
-VehicleState StateOf(const Road& road, const TrackPoint& p) {
-  VehicleState s;
-  s.x = p.x;
-  s.y = p.y;
-  const double speed = std::hypot(p.vx, p.vy);
-  s.speed = speed;
-  const double s_ref = road.reference().Project({p.x, p.y}).s;
-  s.heading = std::remainder(road.reference().HeadingAt(s_ref) + p.heading, 2.0 * M_PI);
-  if (speed > 0.5) {
-    s.accel = (p.ax * p.vx + p.ay * p.vy) / speed;
-    s.curvature = (p.vx * p.ay - p.vy * p.ax) / (speed * speed * speed);
-  }
-  return s;
-}
-
 PlanningInput PlanningInputFromRecording(const Recording& recording, std::int32_t frame,
                                          std::int64_t ego_id) {
-  PlanningInput in;
-  in.stamp = 0.1 * frame;
-  bool found = false;
-  for (const Track& track : recording.tracks) {
-    if (track.At(frame) == nullptr) continue;
-    TrackedVehicle v = FromTrack(recording.road, track, frame);
-    if (track.vehicle_id == ego_id) {
-      in.ego = std::move(v);
-      found = true;
-    } else {
-      in.vehicles.push_back(std::move(v));
+  SceneTracker tracker(&recording.road);
+  std::set<std::int64_t> present;
+  for (std::int32_t f = frame - kHistoryFrames + 1; f <= frame; ++f) {
+    const double stamp = kFrameSeconds * f;
+    for (const Track& track : recording.tracks) {
+      const TrackPoint* p = track.At(f);
+      if (p == nullptr) continue;
+      // The lane is left to the planner (from the position): the recording's lane ids are those
+      // of the road estimated from it.
+      const StateSample sample{.id = track.vehicle_id,
+                               .stamp = stamp,
+                               .state = StateOf(recording.road, *p),
+                               .shape = {track.length, track.width}};
+      if (track.vehicle_id == ego_id) {
+        tracker.AddEgo(sample, 0, stamp);
+      } else {
+        tracker.AddVehicle(sample, 0, stamp);
+        if (f == frame) present.insert(track.vehicle_id);
+      }
     }
   }
-  if (!found) {
+  const TrackPoint* ego = nullptr;
+  for (const Track& track : recording.tracks) {
+    if (track.vehicle_id == ego_id && track.At(frame) != nullptr) ego = track.At(frame);
+  }
+  if (ego == nullptr || !tracker.has_ego()) {
     throw InputError(recording.source + ": vehicle " + std::to_string(ego_id) +
                      " is not present at frame " + std::to_string(frame));
   }
-  return in;
+  if (tracker.drops().total() > 0) {
+    throw InputError(recording.source + ": frames up to " + std::to_string(frame) +
+                     " hold samples the tracker refuses (" + tracker.drops().Summary() + ")");
+  }
+  for (const Track& track : recording.tracks) {
+    if (!present.contains(track.vehicle_id)) tracker.RemoveVehicle(track.vehicle_id);
+  }
+  return tracker.Input();
 }
 
 PlanningScene LoadPlanningScene(const std::string& path) {
@@ -209,4 +206,4 @@ nlohmann::json ToJson(const Decision& d) {
   return j;
 }
 
-}  // namespace mpdm
+}  // namespace mpdm::cli
