@@ -40,19 +40,19 @@ enable_testing()
 #   traffic      calibrated traffic generator (scenarios, human drivers), calibration (Ceres)
 #   prediction   behaviour dataset, VBIN and baselines, training, BehaviorPredictor
 #   planner      MPDM: policy sampling seeded by predicted behaviours (decisions out)
-#   evaluation   closed-loop evaluation of ego drivers in generated traffic
+#   closed_loop  closed-loop evaluation of ego drivers in generated and recorded traffic
 #   dds          the planner as a DDS service: RAII layer over Cyclone's C API, nodes
 #   cli          the `mpdm` command-line tool (top of the flow)
 #   demos        example programs and the installed-package example
-foreach(module common msgs viz forward_sim policies traffic prediction planner evaluation dds)
+foreach(module common msgs viz forward_sim policies traffic prediction planner closed_loop dds)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()
 endforeach()
 add_subdirectory(cli)
 add_subdirectory(tests)
-# The planner service deploys without the simulator: nothing of traffic/ or evaluation/ in it.
-mpdm_forbid_links(mpdm_dds mpdm_traffic mpdm_calibration mpdm_evaluation)
+# The planner service deploys without the simulator: nothing of traffic/ or closed_loop/ in it.
+mpdm_forbid_links(mpdm_dds mpdm_traffic mpdm_calibration mpdm_closed_loop)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/demos/CMakeLists.txt)
   add_subdirectory(demos)
 endif()

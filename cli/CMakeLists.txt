@@ -11,8 +11,8 @@ target_link_libraries(mpdm PRIVATE mpdm_cli_framework mpdm::common mpdm::viz mpd
 
 # Subcommand groups of optional modules: each module that exists adds its command file and a
 # MPDM_HAVE_<FILE> definition that main.cc registers it by.
-foreach(group IN ITEMS "planner:plan_command.cc" "evaluation:closed_loop_command.cc"
-                       "dds_sources:node_command.cc" "evaluation:demo_command.cc")
+foreach(group IN ITEMS "planner:plan_command.cc" "closed_loop:closed_loop_command.cc"
+                       "dds_sources:node_command.cc" "closed_loop:demo_command.cc")
   string(REPLACE ":" ";" parts "${group}")
   list(GET parts 0 module)
   list(GET parts 1 file)
@@ -28,10 +28,10 @@ if(TARGET mpdm_planner)
   # The planning scenes of `mpdm plan` (files and recording frames in, decisions out as JSON).
   target_sources(mpdm PRIVATE scene_io.cc)
 endif()
-if(TARGET mpdm_evaluation AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/demo_command.cc)
+if(TARGET mpdm_closed_loop AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/demo_command.cc)
   # The drawing of the demos (frames, timeline, summary), a library so that it is unit-tested.
   add_library(mpdm_demo_render STATIC demo_render.cc)
-  target_link_libraries(mpdm_demo_render PUBLIC mpdm::evaluation mpdm::viz PRIVATE mpdm_warnings)
+  target_link_libraries(mpdm_demo_render PUBLIC mpdm::closed_loop mpdm::viz PRIVATE mpdm_warnings)
   target_link_libraries(mpdm PRIVATE mpdm_demo_render)
   mpdm_add_test(demo_render_test SOURCES demo_render_test.cc DEPS mpdm_demo_render)
 endif()

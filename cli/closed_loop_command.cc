@@ -10,8 +10,8 @@
 
 #include "command.h"
 #include "mpdm/common/error.h"
-#include "mpdm/evaluation/closed_loop.h"
-#include "mpdm/evaluation/recorded_closed_loop.h"
+#include "mpdm/closed_loop/closed_loop.h"
+#include "mpdm/closed_loop/recorded_closed_loop.h"
 #include "plan_options.h"
 #include "progress.h"
 

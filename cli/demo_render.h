@@ -19,7 +19,7 @@
 
 #include "mpdm/common/recording.h"
 #include "mpdm/common/statistics.h"
-#include "mpdm/evaluation/closed_loop.h"
+#include "mpdm/closed_loop/closed_loop.h"
 #include "mpdm/forward_sim/world.h"
 #include "mpdm/planner/planner.h"
 #include "mpdm/prediction/features.h"

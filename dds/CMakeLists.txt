@@ -15,7 +15,7 @@ mpdm_add_library(dds
 mpdm_add_library(dds_sources
   SOURCES src/replay_node.cc src/sim_node.cc
   DEPS mpdm::dds
-  PRIVATE_DEPS mpdm::evaluation)
+  PRIVATE_DEPS mpdm::closed_loop)
 # The shipped loopback configuration: found in the source tree, or installed in
 # share/vbin_mpdm/dds (top-level CMakeLists.txt).
 target_compile_definitions(mpdm_dds PRIVATE MPDM_DDS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config")

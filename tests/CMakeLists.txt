@@ -15,10 +15,10 @@ if(TARGET mpdm_prediction)
     LABELS integration)
 endif()
 
-if(TARGET mpdm_evaluation)
+if(TARGET mpdm_closed_loop)
   mpdm_add_test(closed_loop_integration_test
     SOURCES closed_loop_integration_test.cc
-    DEPS mpdm::evaluation mpdm_test_support
+    DEPS mpdm::closed_loop mpdm_test_support
     LABELS integration)
   # The campaign script's GNU parallel sharding (skipped without highD data or GNU parallel).
   add_test(NAME highd_closed_loop_shards_test

@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "mpdm/evaluation/recorded_closed_loop.h"
+#include "mpdm/closed_loop/recorded_closed_loop.h"
 #include "test_data.h"
 
 namespace mpdm {

@@ -1,4 +1,4 @@
-#include "mpdm/evaluation/oracle_predictor.h"
+#include "mpdm/closed_loop/oracle_predictor.h"
 
 #include <algorithm>
 #include <cmath>

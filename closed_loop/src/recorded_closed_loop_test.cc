@@ -1,11 +1,11 @@
-#include "mpdm/evaluation/recorded_closed_loop.h"
+#include "mpdm/closed_loop/recorded_closed_loop.h"
 
 #include <cmath>
 #include <map>
 
 #include <gtest/gtest.h>
 
-#include "mpdm/evaluation/oracle_predictor.h"
+#include "mpdm/closed_loop/oracle_predictor.h"
 #include "mpdm/forward_sim/recorded_state.h"
 #include "mpdm/prediction/batch.h"
 

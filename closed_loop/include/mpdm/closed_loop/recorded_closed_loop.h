@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "mpdm/common/recording.h"
-#include "mpdm/evaluation/closed_loop.h"
+#include "mpdm/closed_loop/closed_loop.h"
 #include "mpdm/policies/idm.h"
 
 namespace mpdm {

@@ -1,4 +1,4 @@
-#include "mpdm/evaluation/recorded_closed_loop.h"
+#include "mpdm/closed_loop/recorded_closed_loop.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 #include "mpdm/common/error.h"
 #include "mpdm/common/statistics.h"
 #include "mpdm/common/units.h"
-#include "mpdm/evaluation/oracle_predictor.h"
+#include "mpdm/closed_loop/oracle_predictor.h"
 #include "mpdm/forward_sim/collision.h"
 #include "mpdm/forward_sim/recorded_state.h"
 

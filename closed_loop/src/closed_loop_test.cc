@@ -1,4 +1,4 @@
-#include "mpdm/evaluation/closed_loop.h"
+#include "mpdm/closed_loop/closed_loop.h"
 
 #include <cmath>
 
