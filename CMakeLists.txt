@@ -37,14 +37,15 @@ enable_testing()
 #   viz          drawing with cairo: plots, bird's-eye frames, GIF animations
 #   forward_sim  closed-loop stepping of vehicles on lanes, collisions, TTC
 #   policies     drivers: IDM, pure pursuit, lane changes (OMPL), MOBIL
-#   traffic      calibrated traffic generator (scenarios, human drivers), calibration (Ceres)
+#   traffic      calibrated traffic generator (scenarios, human drivers)
+#   calibration  the generator's driver population fitted to real data, validation (Ceres)
 #   prediction   behaviour dataset, VBIN and baselines, training, BehaviorPredictor
 #   planner      MPDM: policy sampling seeded by predicted behaviours (decisions out)
 #   closed_loop  closed-loop evaluation of ego drivers in generated and recorded traffic
 #   dds          the planner as a DDS service: RAII layer over Cyclone's C API, nodes
 #   cli          the `mpdm` command-line tool (top of the flow)
 #   demos        example programs and the installed-package example
-foreach(module common msgs viz forward_sim policies traffic prediction planner closed_loop dds)
+foreach(module common msgs viz forward_sim policies traffic calibration prediction planner closed_loop dds)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()
@@ -84,7 +85,7 @@ if(TARGET mpdm_viz)
          "find_package(PkgConfig QUIET)\n"
          "if(PkgConfig_FOUND)\n  pkg_check_modules(CAIRO QUIET IMPORTED_TARGET cairo)\nendif()\n")
 endif()
-if(TARGET mpdm_traffic)
+if(TARGET mpdm_calibration)
   string(APPEND MPDM_PACKAGE_OPTIONAL_DEPENDENCIES "find_package(Ceres QUIET)\n")
 endif()
 if(TARGET mpdm_msgs)

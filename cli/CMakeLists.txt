@@ -7,6 +7,7 @@ target_link_libraries(mpdm_cli_framework PUBLIC nlohmann_json::nlohmann_json PRI
 add_executable(mpdm main.cc recording_command.cc generate_command.cc calibrate_command.cc
   dataset_command.cc train_command.cc behavior_plots.cc)
 target_link_libraries(mpdm PRIVATE mpdm_cli_framework mpdm::common mpdm::viz mpdm::traffic
+  mpdm::calibration
   mpdm::prediction mpdm_warnings)
 
 # Subcommand groups of optional modules: each module that exists adds its command file and a

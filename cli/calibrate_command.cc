@@ -11,12 +11,14 @@
 #include <nlohmann/json.hpp>
 
 #include "command.h"
+#include "mpdm/calibration/calibration.h"
+#include "mpdm/calibration/data_sources.h"
+#include "mpdm/calibration/report.h"
+#include "mpdm/calibration/validation.h"
 #include "mpdm/common/error.h"
-#include "mpdm/traffic/calibration.h"
 #include "mpdm/traffic/driver_population.h"
 #include "mpdm/traffic/generator.h"
 #include "mpdm/traffic/scenario.h"
-#include "mpdm/traffic/validation.h"
 #include "progress.h"
 
 namespace mpdm::cli {
@@ -187,11 +189,15 @@ int RunCalibrate(const ParsedArgs& args) {
     generator.seed = static_cast<std::uint64_t>(seed);
   }
 
-  std::fprintf(stderr, "calibrating against %s\n", data_dir.c_str());
+  const std::string sources_file =
+      args.Has("--sources") ? args.Get("--sources") : DefaultCalibrationSourcesFile();
+  const CalibrationSources sources = LoadCalibrationSources(sources_file);
+  std::fprintf(stderr, "calibrating against %s (files named in %s)\n", data_dir.c_str(),
+               sources_file.c_str());
   CalibrationResult result;
   {
     StageProgress stages;
-    result = Calibrate(data_dir, std::ref(stages));
+    result = Calibrate(data_dir, sources, std::ref(stages));
   }
 
   ValidationResult validation;
@@ -222,6 +228,7 @@ int RunCalibrate(const ParsedArgs& args) {
   const std::string doc_path = args.Get("--out-doc");
   std::string command = "mpdm calibrate";
   if (args.Has("--data-dir")) command += " --data-dir " + data_dir;
+  if (args.Has("--sources")) command += " --sources " + sources_file;
   command += " --out-population " + population_path + " --out-doc " + doc_path;
   if (validate) {
     command += " --validate-scenario " + scenario.name + " --validate-minutes " +
@@ -262,6 +269,10 @@ void RegisterCalibrateCommand(Registry& registry) {
                     .value_name = "DIR",
                     .help = "the real NGSIM pieces (ngsim/, ngsim_raw/, ...)",
                     .default_value = "$MPDM_DATA_DIR or ../shared/data"},
+                   {.name = "--sources",
+                    .value_name = "FILE.json",
+                    .help = "which files of the data directory to fit, by role",
+                    .default_value = "calibration/data/sources.json"},
                    {.name = "--out-population",
                     .value_name = "FILE.json",
                     .help = "population output",

@@ -31,5 +31,5 @@ endif()
 
 mpdm_add_test(calibration_integration_test
   SOURCES calibration_integration_test.cc
-  DEPS mpdm::traffic mpdm_test_support
+  DEPS mpdm::calibration mpdm_test_support
   LABELS integration)

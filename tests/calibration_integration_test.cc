@@ -5,9 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include "mpdm/calibration/calibration.h"
+#include "mpdm/calibration/car_following_data.h"
+#include "mpdm/calibration/report.h"
 #include "mpdm/common/ngsim.h"
-#include "mpdm/traffic/calibration.h"
-#include "mpdm/traffic/car_following_data.h"
 #include "test_data.h"
 
 namespace mpdm {
@@ -86,7 +87,9 @@ TEST(CalibrationTest, FittedPopulationIsPlausible) {
   MPDM_REQUIRE_DATA(probe, "ngsim/us101_0750am-0805am_subset370veh.csv");
   CalibrationOptions options;
   options.max_idm_episodes = 250;  // a seeded subset keeps the test short
-  const CalibrationResult r = Calibrate(::mpdm::testing::DataDir().string(), {}, options);
+  const CalibrationResult r =
+      Calibrate(::mpdm::testing::DataDir().string(),
+                LoadCalibrationSources(DefaultCalibrationSourcesFile()), {}, options);
   const IdmPopulationFit& idm = r.report.idm;
   EXPECT_EQ(idm.episodes_fitted, 250u);
   EXPECT_GT(idm.episodes_available, 800u);

@@ -1,27 +1,21 @@
-# traffic: calibrated highway traffic generation (scenarios, human drivers, NGSIM output) and its
-# calibration / validation against the real NGSIM pieces (Ceres).
-find_package(Ceres REQUIRED)
+# traffic: calibrated highway traffic generation (scenarios, human drivers, NGSIM output). The
+# calibration of its driver population against real data is calibration/.
 
 mpdm_add_library(traffic
   SOURCES
     src/driver_population.cc
-    src/car_following_data.cc
-    src/calibration.cc
-    src/validation.cc
     src/scenario.cc
     src/human_driver.cc
     src/traffic_simulation.cc
     src/generator.cc
-  DEPS mpdm::policies mpdm::common nlohmann_json::nlohmann_json
-  PRIVATE_DEPS Ceres::ceres)
+  DEPS mpdm::policies mpdm::common nlohmann_json::nlohmann_json)
 # The calibrated population of the source tree, for the tools and tests built here (not part of
 # the installed interface: an installed consumer passes its own file to LoadPopulation).
 target_compile_definitions(mpdm_traffic PUBLIC
   $<BUILD_INTERFACE:MPDM_POPULATION_FILE="${CMAKE_CURRENT_SOURCE_DIR}/data/population.json">)
 
-mpdm_add_test(traffic_calibration_test
-  SOURCES src/driver_population_test.cc src/car_following_data_test.cc src/calibration_test.cc
-          src/validation_test.cc
+mpdm_add_test(traffic_population_test
+  SOURCES src/driver_population_test.cc
   DEPS mpdm::traffic)
 mpdm_add_test(traffic_generator_test
   SOURCES src/scenario_test.cc src/human_driver_test.cc src/generator_test.cc

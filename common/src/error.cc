@@ -1,6 +1,7 @@
 #include "mpdm/common/error.h"
 
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 namespace mpdm {
@@ -25,6 +26,12 @@ void CheckArgument(bool ok, std::string_view name, std::string_view reason) {
 
 void ThrowInvalidArgument(std::string_view name, std::string_view reason) {
   throw std::invalid_argument(std::string(name) + ": " + std::string(reason));
+}
+
+std::string FormatFixed(double v, int decimals) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), "%.*f", decimals, v);
+  return buffer;
 }
 
 std::string FormatNumber(double v) {

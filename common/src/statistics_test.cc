@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <vector>
+
 namespace mpdm {
 namespace {
 
@@ -14,6 +17,20 @@ TEST(PercentileTest, InterpolatesBetweenOrderStatistics) {
   EXPECT_DOUBLE_EQ(Percentile({40, 10, 30, 20}, 0.9), 37.0);
   EXPECT_DOUBLE_EQ(Percentile({5}, 0.99), 5.0);
   EXPECT_DOUBLE_EQ(Percentile({1, 2}, 7.0), 2.0);  // q clamped
+}
+
+TEST(SummariseTest, QuantilesMeanAndSpread) {
+  const std::vector<double> x = {5, 1, 4, 2, 3, std::nan("")};
+  const Summary s = Summarise(x);
+  EXPECT_EQ(s.n, 5u);
+  EXPECT_DOUBLE_EQ(s.mean, 3.0);
+  EXPECT_DOUBLE_EQ(s.stddev, std::sqrt(2.5));
+  EXPECT_DOUBLE_EQ(s.median, 3.0);
+  EXPECT_DOUBLE_EQ(s.p25, 2.0);
+  EXPECT_DOUBLE_EQ(s.p10, 1.4);  // 1 + 0.4 (2 - 1)
+  EXPECT_DOUBLE_EQ(s.min, 1.0);
+  EXPECT_DOUBLE_EQ(s.max, 5.0);
+  EXPECT_EQ(Summarise(std::vector<double>{}).n, 0u);
 }
 
 }  // namespace

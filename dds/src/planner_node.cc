@@ -194,6 +194,9 @@ void PlannerNode::Run() {
     }
     m.base.MaybeLog(Now(), [&] { return m.StatusLine(); });
   }
+  // The last status, whatever the interval: a run shorter than one interval still says how it
+  // went.
+  if (m.options.node.log_interval_s > 0) m.base.Log(m.StatusLine());
 }
 
 void PlannerNode::Stop() { impl_->base.Stop(); }

@@ -37,6 +37,8 @@ void CheckArgument(bool ok, std::string_view name, std::string_view reason);
 
 // A number as an error message shows it (iostream's default format, e.g. "1.5", "nan").
 std::string FormatNumber(double v);
+// `v` with exactly `decimals` decimals ("%.*f"), for report tables.
+std::string FormatFixed(double v, int decimals = 2);
 // Throw std::invalid_argument("NAME: must be positive and finite, got V") (resp. non-negative)
 // unless the value qualifies; nothing is formatted when it does.
 void CheckPositive(double value, std::string_view name);

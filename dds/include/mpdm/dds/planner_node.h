@@ -3,7 +3,8 @@
 // BehaviorPrediction and PlannerDecision out, at the planning rate. It runs the ego loop of
 // planner/ego_loop.h (tracker, planner, fallbacks) and links no simulator: the sources that feed
 // it in tests and demos are in sources.h (target mpdm::dds_sources).
-// Run() blocks until Stop() is called (from any thread, e.g. a signal watcher); Stop() wakes it
+// Run() blocks until Stop() is called (from any thread, e.g. a signal watcher), logging a status
+// line every log_interval_s and once more at the end; Stop() wakes it
 // through a guard condition, so shutdown takes no longer than the current planning cycle.
 //
 // Timing (docs/dds.md): a source writes each frame's vehicles first, then the ego; the ego sample

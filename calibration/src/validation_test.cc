@@ -1,4 +1,4 @@
-#include "mpdm/traffic/validation.h"
+#include "mpdm/calibration/validation.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,6 +6,8 @@
 #include <random>
 
 #include <gtest/gtest.h>
+
+#include "mpdm/calibration/report.h"
 
 #include "mpdm/common/units.h"
 

@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
+#include "mpdm/calibration/calibration.h"
 #include "mpdm/common/ngsim.h"
 #include "mpdm/common/recording.h"
-#include "mpdm/traffic/calibration.h"
 
 namespace mpdm {
 
@@ -35,9 +35,6 @@ struct Histogram {
   std::vector<double> fraction_a, fraction_b;
 };
 Histogram CompareHistogram(std::span<const double> a, std::span<const double> b, int bins = 10);
-// A markdown table "| bin | a | b |" of the histogram, fractions in percent.
-std::string HistogramMarkdown(const Histogram& h, const std::string& unit,
-                              const std::string& label_a, const std::string& label_b);
 
 struct GeneratedSampleOptions {
   RecordingOptions recording;
@@ -80,8 +77,5 @@ struct ValidationResult {
 };
 
 ValidationResult Validate(const TrafficSamples& real, const TrafficSamples& generated);
-
-// The validation section of docs/calibration.md (starts with a "## Validation" heading).
-std::string ValidationMarkdown(const ValidationResult& result);
 
 }  // namespace mpdm

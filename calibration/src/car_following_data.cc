@@ -1,4 +1,4 @@
-#include "mpdm/traffic/car_following_data.h"
+#include "mpdm/calibration/car_following_data.h"
 
 #include <algorithm>
 #include <charconv>

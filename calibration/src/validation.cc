@@ -1,4 +1,4 @@
-#include "mpdm/traffic/validation.h"
+#include "mpdm/calibration/validation.h"
 
 #include <algorithm>
 #include <cctype>
@@ -27,17 +27,6 @@ std::vector<double> SortedFinite(std::span<const double> x) {
 std::string Lower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return s;
-}
-
-std::string Fmt(double v, int decimals = 2) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof(buffer), "%.*f", decimals, v);
-  return buffer;
-}
-
-std::string PValue(double p) {
-  if (p < 1e-4) return "<1e-4";
-  return Fmt(p, 4);
 }
 
 // (location index, vehicle, frame) of a table row.
@@ -125,27 +114,6 @@ Histogram CompareHistogram(std::span<const double> a, std::span<const double> b,
   h.fraction_a = fill(x);
   h.fraction_b = fill(y);
   return h;
-}
-
-std::string HistogramMarkdown(const Histogram& h, const std::string& unit,
-                              const std::string& label_a, const std::string& label_b) {
-  std::ostringstream md;
-  md << "| " << unit << " | " << label_a << " % | " << label_b << " % |\n|---|---|---|\n";
-  const std::size_t bins = h.fraction_a.size();
-  for (std::size_t k = 0; k < bins; ++k) {
-    // The end bins also hold the values beyond the edges.
-    std::string label = Fmt(h.edges[k]) + ".." + Fmt(h.edges[k + 1]);
-    if (bins == 1) {
-      label = "all";
-    } else if (k == 0) {
-      label = "< " + Fmt(h.edges[1]);
-    } else if (k + 1 == bins) {
-      label = ">= " + Fmt(h.edges[k]);
-    }
-    md << "| " << label << " | " << Fmt(100 * h.fraction_a[k], 1) << " | "
-       << Fmt(100 * h.fraction_b[k], 1) << " |\n";
-  }
-  return md.str();
 }
 
 TrafficSamples TrafficSamplesFromTable(const NgsimTable& table,
@@ -302,35 +270,6 @@ ValidationResult Validate(const TrafficSamples& real, const TrafficSamples& gene
   v.real_lane_changes_per_vehicle_km = real.LaneChangesPerVehicleKm();
   v.generated_lane_changes_per_vehicle_km = generated.LaneChangesPerVehicleKm();
   return v;
-}
-
-std::string ValidationMarkdown(const ValidationResult& result) {
-  std::ostringstream md;
-  md << "## Validation\n\n"
-     << "Real: " << result.real_description << ". Generated: " << result.generated_description
-     << ". The same extraction on both sides (`mpdm::TrafficSamplesFromTable` for generated "
-        "traffic). KS D is the two-sample Kolmogorov-Smirnov distance (0 identical, 1 disjoint); "
-        "its p-value assumes independent samples, which consecutive frames of one vehicle are "
-        "not, so read D, not p, for the per-frame quantities.\n\n"
-     << "| statistic | n real | n generated | median real | median generated | p10-p90 real | "
-        "p10-p90 generated | KS D | p |\n|---|---|---|---|---|---|---|---|---|\n";
-  for (const ComparedStatistic& s : result.statistics) {
-    md << "| " << s.name << " (" << s.unit << ") | " << s.real.n << " | " << s.generated.n << " | "
-       << Fmt(s.real.median) << " | " << Fmt(s.generated.median) << " | " << Fmt(s.real.p10) << "-"
-       << Fmt(s.real.p90) << " | " << Fmt(s.generated.p10) << "-" << Fmt(s.generated.p90) << " | "
-       << Fmt(s.ks.d, 3) << " | " << PValue(s.ks.p_value) << " |\n";
-  }
-  md << "| lane changes per vehicle-km | " << result.real_lane_changes << " in "
-     << Fmt(result.real_vehicle_km, 1) << " veh-km | " << result.generated_lane_changes << " in "
-     << Fmt(result.generated_vehicle_km, 1) << " veh-km | "
-     << Fmt(result.real_lane_changes_per_vehicle_km) << " | "
-     << Fmt(result.generated_lane_changes_per_vehicle_km) << " | | | | |\n\n";
-  for (const ComparedStatistic& s : result.statistics) {
-    if (s.real.n == 0 || s.generated.n == 0) continue;
-    md << "### " << s.name << "\n\n"
-       << HistogramMarkdown(s.histogram, s.unit, "real", "generated") << "\n";
-  }
-  return md.str();
 }
 
 }  // namespace mpdm

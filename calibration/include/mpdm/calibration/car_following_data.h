@@ -1,5 +1,5 @@
 #pragma once
-// Real car-following episodes for the IDM calibration (traffic/calibration.h): a follower and
+// Real car-following episodes for the IDM calibration (calibration/fits.h): a follower and
 // the one leader it follows over a contiguous stretch of time, in SI units, from
 //   - the I-80 per-lane DTW tables (../shared/data/ngsim/i80_per_lane_dtw/, SOURCE.md section C),
 //     which give every row's leader id, position and speed;

@@ -1,4 +1,4 @@
-#include "mpdm/traffic/calibration.h"
+#include "mpdm/calibration/fits.h"
 
 #include <cmath>
 #include <filesystem>
@@ -228,51 +228,6 @@ TEST(FitLogNormalTest, RecoversKnownParameters) {
   EXPECT_NEAR(f.Quantile(0.841344746), std::exp(f.mu + f.sigma), 1e-6);
   EXPECT_NEAR(f.Quantile(0.5), f.Median(), 1e-9);
   EXPECT_THROW(FitLogNormal(std::vector<double>{1.0}), std::invalid_argument);
-}
-
-TEST(SummariseTest, QuantilesMeanAndSpread) {
-  const std::vector<double> x = {5, 1, 4, 2, 3, std::nan("")};
-  const Summary s = Summarise(x);
-  EXPECT_EQ(s.n, 5u);
-  EXPECT_DOUBLE_EQ(s.mean, 3.0);
-  EXPECT_DOUBLE_EQ(s.stddev, std::sqrt(2.5));
-  EXPECT_DOUBLE_EQ(s.median, 3.0);
-  EXPECT_DOUBLE_EQ(s.p25, 2.0);
-  EXPECT_DOUBLE_EQ(s.p10, 1.4);  // 1 + 0.4 (2 - 1)
-  EXPECT_DOUBLE_EQ(s.min, 1.0);
-  EXPECT_DOUBLE_EQ(s.max, 5.0);
-  EXPECT_EQ(Summarise(std::vector<double>{}).n, 0u);
-}
-
-TEST(ReadGapFeaturesTest, ReadsTheTwoGapColumnsAndNamesBadLines) {
-  const std::string path =
-      (std::filesystem::temp_directory_path() / "mpdm_gap_features_test.csv").string();
-  {
-    std::ofstream out(path);
-    out << "lc_index,ego_to_target_lane_preceding_s_distance_m,"
-           "ego_to_target_lane_following_s_distance_m,gap_length_m\n"
-        << "0,1.5,10.25,16.0\n"
-        << "1,-0.5,3.0,8.0\n";
-  }
-  const GapFeatures g = ReadGapFeatures(path);
-  EXPECT_EQ(g.lead_m, (std::vector<double>{1.5, -0.5}));
-  EXPECT_EQ(g.lag_m, (std::vector<double>{10.25, 3.0}));
-  {
-    std::ofstream out(path, std::ios::app);
-    out << "2,x,3.0,8.0\n";
-  }
-  try {
-    ReadGapFeatures(path);
-    FAIL() << "no error";
-  } catch (const FileError& e) {
-    EXPECT_EQ(e.line(), 4u);
-  }
-  {
-    std::ofstream out(path);
-    out << "a,b\n1,2\n";
-  }
-  EXPECT_THROW(ReadGapFeatures(path), FileError);
-  std::filesystem::remove(path);
 }
 
 TEST(MeasurementNoiseTest, WhiteNoiseShowsAsItsStandardDeviationTimesTheResidualFactor) {

@@ -1,0 +1,135 @@
+#pragma once
+// The fits of the calibration (calibration.h runs them on the data): IDM per car-following
+// episode (Kesting & Treiber 2008), the logistic lateral profile of a lane change, log-normal gap
+// distributions, and the measurement noise of raw positions. Each is tested on synthetic data
+// with known parameters (fits_test.cc).
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "mpdm/calibration/car_following_data.h"
+#include "mpdm/common/ngsim.h"
+#include "mpdm/common/recording.h"
+#include "mpdm/policies/idm.h"
+
+namespace mpdm {
+
+// ------------------------------------------------------------------------------------------------
+// IDM per car-following episode.
+
+struct IdmFitOptions {
+  // Box of the search (delta is fixed at `lower.delta`). Bounds wide enough to hold the spread of
+  // Kesting & Treiber's fits, tight enough to keep the simulation physical.
+  IdmParams lower{.v0 = 5.0, .T = 0.1, .s0 = 0.1, .a = 0.1, .b = 0.1, .delta = 4.0};
+  IdmParams upper{.v0 = 45.0, .T = 4.0, .s0 = 10.0, .a = 5.0, .b = 8.0, .delta = 4.0};
+  int max_iterations = 100;  // Levenberg-Marquardt iterations per start
+};
+
+struct IdmFit {
+  IdmParams params;
+  double rmse_gap_m = 0;      // RMS of simulated minus recorded gap
+  double relative_error = 0;  // sqrt(sum (s_sim - s)^2 / sum s^2), Kesting & Treiber's measure
+  double initial_rmse_gap_m = 0;
+  bool converged = false;  // the solver met its tolerances within max_iterations
+  int iterations = 0;
+  std::size_t samples = 0;
+};
+
+// The follower's gap (m) when it drives by IDM (mpdm::IdmAcceleration) from its recorded initial
+// position and speed behind the recorded leader: dt = episode.dt, ballistic update, speed never
+// negative (a vehicle that would reverse stops where it reaches v = 0). Element i is the gap at
+// sample i; element 0 is the recorded gap.
+std::vector<double> SimulateIdmGaps(const CarFollowingEpisode& episode, const IdmParams& params);
+
+// Least-squares fit of v0, T, s0, a, b (delta fixed) minimising the RMS gap error, by Ceres
+// Levenberg-Marquardt with central numeric derivatives through SimulateIdmGaps, within the
+// options' bounds. `initial` is clamped into the bounds. Preconditions: episode has at least 2
+// samples and consistent series lengths (std::invalid_argument otherwise).
+IdmFit FitIdm(const CarFollowingEpisode& episode, const IdmParams& initial,
+              const IdmFitOptions& options = {});
+
+// ------------------------------------------------------------------------------------------------
+// Lane-change lateral profile.
+
+// y(t) = y0 + dy / (1 + exp(-(t - tc) / tau)).
+struct SigmoidFit {
+  double y0 = 0, dy = 0, tc = 0, tau = 1;
+  double rmse_m = 0;
+  bool converged = false;
+  std::size_t samples = 0;
+
+  double At(double t) const;
+  // Time to cover 5 % .. 95 % of the shift: 2 tau ln 19.
+  double DurationS() const;
+  double PeakLateralSpeed() const;  // |dy| / (4 tau), at t = tc
+  double PeakLateralAccel() const;  // |dy| sqrt(3) / (18 tau^2)
+};
+
+// Least-squares logistic through (t[i], y[i]) (Ceres, automatic derivatives), started from the
+// end values and `tc_guess`; tau is bounded to [0.05, 10] s and tc to the sampled interval.
+// Preconditions: equal lengths, at least 5 samples.
+SigmoidFit FitSigmoid(std::span<const double> t, std::span<const double> y, double tc_guess);
+
+struct LaneChangeOptions {
+  double window_s = 6.0;    // samples this far either side of the crossing enter the fit
+  double min_side_s = 3.0;  // ... and at least this much must exist on each side
+  // A fit is kept as a lane change only when it looks like one: a shift of about a lane width,
+  // centred near the crossing, closely fitted.
+  double min_shift_m = 2.0, max_shift_m = 6.0;
+  double max_rmse_m = 0.3;
+  double max_centre_offset_s = 2.0;  // |tc - crossing time|
+  double min_duration_s = 1.0, max_duration_s = 15.0;
+};
+
+struct LaneChangeObservation {
+  std::string source;
+  std::int64_t vehicle_id = 0;
+  std::int32_t frame = 0;  // crossing frame
+  int from_lane = 0, to_lane = 0;
+  SigmoidFit fit;                            // t in s relative to the crossing frame
+  double lateral_speed_at_crossing_mps = 0;  // |vy| of the smoothed track at the crossing
+  bool accepted = false;
+  std::string rejected_because;  // empty when accepted
+};
+
+// One observation per crossing: the track's smoothed lateral position y(t) around it (bounded by
+// the neighbouring crossings of the same track) fitted by FitSigmoid.
+std::vector<LaneChangeObservation> AnalyseLaneChanges(const Recording& recording,
+                                                      const std::vector<LaneCrossing>& crossings,
+                                                      const LaneChangeOptions& options = {});
+
+// ------------------------------------------------------------------------------------------------
+// Gap distributions and measurement noise.
+
+// ln X ~ N(mu, sigma^2).
+struct LogNormalFit {
+  double mu = 0, sigma = 0;
+  std::size_t n = 0;         // positive samples used
+  std::size_t excluded = 0;  // non-positive or non-finite samples left out
+  double log_likelihood = 0;
+
+  double Median() const;
+  double Mean() const;
+  double StdDev() const;
+  double Quantile(double p) const;  // 0 < p < 1
+};
+
+// Maximum likelihood (closed form: mean and 1/n standard deviation of the logs) over the
+// positive samples. Throws std::invalid_argument when fewer than 2 remain.
+LogNormalFit FitLogNormal(std::span<const double> samples);
+
+// One-sample Kolmogorov-Smirnov distance of the positive finite samples to `fit`.
+double LogNormalKsDistance(std::vector<double> samples, const LogNormalFit& fit);
+
+struct NoiseEstimate {
+  double longitudinal_m = 0, lateral_m = 0;  // RMS residual around the smoothing
+  std::size_t vehicles = 0, samples = 0;
+};
+// Residual standard deviation of raw Local_Y / Local_X (converted to m) around their
+// Savitzky-Golay smoothing with `half_window`, pooled over every contiguous track of at least
+// 2 half_window + 1 frames.
+NoiseEstimate EstimateMeasurementNoise(const NgsimTable& raw, int half_window = 7);
+
+}  // namespace mpdm

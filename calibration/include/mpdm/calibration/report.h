@@ -1,0 +1,24 @@
+#pragma once
+// The calibration's report: the text of docs/calibration.md, from a calibration and its
+// validation.
+
+#include <string>
+
+#include "mpdm/calibration/calibration.h"
+#include "mpdm/calibration/validation.h"
+
+namespace mpdm {
+
+// Data sources, tables of fitted values with their errors and counts, the resulting population,
+// and the validation section when `validation` is given.
+std::string CalibrationMarkdown(const CalibrationResult& result,
+                                const ValidationResult* validation);
+
+// The validation section of docs/calibration.md (starts with a "## Validation" heading).
+std::string ValidationMarkdown(const ValidationResult& result);
+
+// A markdown table "| bin | a | b |" of the histogram, fractions in percent.
+std::string HistogramMarkdown(const Histogram& h, const std::string& unit,
+                              const std::string& label_a, const std::string& label_b);
+
+}  // namespace mpdm
