@@ -8,6 +8,7 @@
 #include <numeric>
 #include <sstream>
 
+#include "csv_fields.h"
 #include "mpdm/common/error.h"
 #include "mpdm/common/smoothing.h"
 #include "mpdm/common/units.h"
@@ -17,25 +18,8 @@ namespace {
 
 constexpr int kDtwOwnFields = 8;  // id, type, start lane, time stamp, y, calc. speed, speed, acc.
 
-std::string_view Trim(std::string_view s) {
-  const auto blank = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; };
-  while (!s.empty() && blank(s.front())) s.remove_prefix(1);
-  while (!s.empty() && blank(s.back())) s.remove_suffix(1);
-  return s;
-}
-
-std::vector<std::string_view> SplitFields(std::string_view line) {
-  std::vector<std::string_view> out;
-  std::size_t begin = 0;
-  while (true) {
-    const std::size_t comma = line.find(',', begin);
-    out.push_back(
-        Trim(line.substr(begin, comma == std::string_view::npos ? comma : comma - begin)));
-    if (comma == std::string_view::npos) break;
-    begin = comma + 1;
-  }
-  return out;
-}
+using calibration_internal::SplitFields;
+using calibration_internal::Trim;
 
 class LineParser {
  public:

@@ -8,37 +8,19 @@
 
 #include <nlohmann/json.hpp>
 
+#include "csv_fields.h"
 #include "mpdm/common/error.h"
 
 namespace mpdm {
 namespace {
 
+using calibration_internal::SplitFields;
+using calibration_internal::Trim;
+
 std::string ReadWholeFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw FileError(path, 0, "cannot open");
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-std::string_view TrimView(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\r' || s.front() == '\t')) {
-    s.remove_prefix(1);
-  }
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\r' || s.back() == '\t')) {
-    s.remove_suffix(1);
-  }
-  return s;
-}
-
-std::vector<std::string_view> Split(std::string_view line) {
-  std::vector<std::string_view> out;
-  std::size_t begin = 0;
-  while (true) {
-    const std::size_t comma = line.find(',', begin);
-    out.push_back(
-        TrimView(line.substr(begin, comma == std::string_view::npos ? comma : comma - begin)));
-    if (comma == std::string_view::npos) return out;
-    begin = comma + 1;
-  }
 }
 
 }  // namespace
@@ -91,12 +73,12 @@ GapFeatures ReadGapFeatures(const std::string& path) {
   std::size_t columns = 0;
   while (pos < text.size()) {
     const std::size_t nl = text.find('\n', pos);
-    const std::string_view line = TrimView(
+    const std::string_view line = Trim(
         std::string_view(text).substr(pos, nl == std::string::npos ? std::string::npos : nl - pos));
     pos = nl == std::string::npos ? text.size() : nl + 1;
     ++line_no;
     if (line.empty()) continue;
-    const std::vector<std::string_view> f = Split(line);
+    const std::vector<std::string_view> f = SplitFields(line);
     if (lead_col < 0) {
       for (std::size_t i = 0; i < f.size(); ++i) {
         if (f[i] == "ego_to_target_lane_preceding_s_distance_m") lead_col = static_cast<int>(i);
