@@ -265,6 +265,34 @@ std::optional<LanePosition> Road::Locate(const FrenetPoint& f) const {
   return position;
 }
 
+RoadFrame Road::FrameAt(double s, double d, double v_long, double v_lat, double heading_rel) const {
+  RoadFrame o{s, d, v_long, v_lat, heading_rel, 0, 0.0, 3.66};
+  if (const Lane* found = FindLaneAt(lanes_, s, d)) {
+    o.lane_id = found->id;
+    o.d_centre = d - found->centre_offset(s);
+    o.lane_width = found->width(s);
+    return o;
+  }
+  double best = std::numeric_limits<double>::infinity();
+  for (const Lane& l : lanes_) {
+    if (!l.ExistsAt(s)) continue;
+    const double dc = d - l.centre_offset(s);
+    if (std::abs(dc) < best) {
+      best = std::abs(dc);
+      o.d_centre = dc;
+      o.lane_width = l.width(s);
+    }
+  }
+  return o;
+}
+
+RoadFrame Road::FrameOf(const Eigen::Vector2d& xy, double heading, double speed,
+                        std::optional<double> hint_s) const {
+  const FrenetPoint f = hint_s ? reference_.Project(xy, *hint_s) : reference_.Project(xy);
+  const double rel = std::remainder(heading - reference_.HeadingAt(f.s), 2.0 * std::numbers::pi);
+  return FrameAt(f.s, f.d, speed * std::cos(rel), speed * std::sin(rel), rel);
+}
+
 Polyline Road::LaneCentre(int lane_id, double step) const {
   MPDM_CHECK_ARGUMENT(std::isfinite(step) && step > 0.0, "step",
                       "must be positive and finite, got " + FormatNumber(step));

@@ -417,5 +417,37 @@ TEST(RoadTest, EstimatedLanesWithAGapAreNotNeighbours) {
   EXPECT_NEAR(road.DividingOffset(1, 2, 50.0), -3.675, 1e-12);
 }
 
+TEST(RoadFrameTest, AStateInTheRoadFrameOnAStraightRoad) {
+  SyntheticRoadSpec spec;
+  spec.main_lanes = 3;
+  spec.length = 500;
+  const Road road = Road::FromSpec(spec);
+  const double centre2 = road.lane(2).centre_offset(100);
+  // 0.3 m left of lane 2's centre, heading 0.1 rad left of the road, 20 m/s.
+  const RoadFrame f = road.FrameOf({100, centre2 + 0.3}, 0.1, 20);
+  EXPECT_NEAR(f.s, 100, 1e-9);
+  EXPECT_NEAR(f.d, centre2 + 0.3, 1e-9);
+  EXPECT_NEAR(f.heading_rel, 0.1, 1e-12);
+  EXPECT_NEAR(f.v_long, 20 * std::cos(0.1), 1e-12);
+  EXPECT_NEAR(f.v_lat, 20 * std::sin(0.1), 1e-12);
+  EXPECT_EQ(f.lane_id, 2);
+  EXPECT_NEAR(f.d_centre, 0.3, 1e-9);
+  EXPECT_DOUBLE_EQ(f.lane_width, 3.66);
+  // The same searched near a hint.
+  EXPECT_NEAR(road.FrameOf({100, centre2 + 0.3}, 0.1, 20, 98.0).s, 100, 1e-9);
+
+  // 2 m left of lane 1's left edge: off the lanes, measured against lane 1.
+  const double d_off = road.lane(1).LeftEdge(100) + 2.0;
+  const RoadFrame off = road.FrameAt(100, d_off, 20, 0, 0);
+  EXPECT_EQ(off.lane_id, 0);
+  EXPECT_NEAR(off.d_centre, 0.5 * 3.66 + 2.0, 1e-9);
+  EXPECT_DOUBLE_EQ(off.lane_width, 3.66);
+  // Past the end of every lane there is nothing to measure against.
+  const RoadFrame beyond = road.FrameAt(600, centre2, 20, 0, 0);
+  EXPECT_EQ(beyond.lane_id, 0);
+  EXPECT_EQ(beyond.d_centre, 0.0);
+  EXPECT_EQ(beyond.lane_width, 3.66);
+}
+
 }  // namespace
 }  // namespace mpdm

@@ -22,11 +22,6 @@ namespace {
 // close to one pass and then dealt out to the lane lists, which come out sorted.
 constexpr std::size_t kAllVehicles = 0;
 
-double WrapAngle(double a) {
-  if (a > std::numbers::pi || a < -std::numbers::pi) a = std::remainder(a, 2.0 * std::numbers::pi);
-  return a;
-}
-
 std::string VehicleName(std::int64_t id) { return "vehicle " + std::to_string(id); }
 
 bool IsValid(const VehicleState& s) {
@@ -90,8 +85,8 @@ World::World(const Road* road, std::vector<Vehicle> vehicles)
   all.reserve(vehicles_.size());
   for (std::size_t i = 0; i < vehicles_.size(); ++i) all.push_back(static_cast<int>(i));
   // A projection without a hint: the default pose's s = 0 says nothing about where a vehicle is.
-  for (Vehicle& v : vehicles_) v.pose.s = road_->reference().Project({v.state.x, v.state.y}).s;
-  Update();
+  for (Vehicle& v : vehicles_) UpdatePose(v, /*fresh=*/true);
+  Reindex();
 }
 
 int World::IndexOf(std::int64_t id) const {
@@ -134,7 +129,7 @@ void World::SetState(std::size_t i, const VehicleState& state) {
 }
 
 void World::Update() {
-  for (Vehicle& v : vehicles_) UpdatePose(v);
+  for (Vehicle& v : vehicles_) UpdatePose(v, /*fresh=*/false);
   Reindex();
 }
 
@@ -147,12 +142,11 @@ void World::Add(Vehicle vehicle) {
   MPDM_CHECK_ARGUMENT(
       vehicles_.size() + 1 < static_cast<std::size_t>(std::numeric_limits<int>::max()), "vehicles",
       "too many vehicles");
-  vehicle.pose = RoadPose{};
-  vehicle.pose.s = road_->reference().Project({vehicle.state.x, vehicle.state.y}).s;
+  UpdatePose(vehicle, /*fresh=*/true);
   occupants_[kAllVehicles].push_back(static_cast<int>(vehicles_.size()));
   vehicles_.push_back(std::move(vehicle));
   // Queries right after Add must not see a lane list without the new vehicle.
-  Update();
+  Reindex();
 }
 
 void World::Remove(std::size_t i) {
@@ -173,38 +167,26 @@ void World::Remove(std::size_t i) {
   Reindex();
 }
 
-void World::UpdatePose(Vehicle& v) const {
+void World::UpdatePose(Vehicle& v, bool fresh) const {
   RoadPose& pose = v.pose;
-  const Polyline& reference = road_->reference();
-  const FrenetPoint f = reference.Project({v.state.x, v.state.y}, pose.s);
-  pose.s = f.s;
-  pose.d = f.d;
-  pose.heading_rel = WrapAngle(v.state.heading - reference.HeadingAt(f.s));
+  static_cast<RoadFrame&>(pose) =
+      road_->FrameOf({v.state.x, v.state.y}, v.state.heading, v.state.speed,
+                     fresh ? std::nullopt : std::optional<double>(pose.s));
   const double c = std::cos(pose.heading_rel);
   const double sn = std::sin(pose.heading_rel);
-  pose.v_long = v.state.speed * c;
-  pose.v_lat = v.state.speed * sn;
   const double half_extent = 0.5 * (v.shape.length * std::abs(sn) + v.shape.width * std::abs(c));
-
   pose.other_lane_id = 0;
-  const std::optional<LanePosition> at = road_->Locate(f);
-  if (!at) {
-    pose.lane_id = 0;
-    pose.d_centre = 0.0;
-    pose.lane_width = 0.0;
+  if (pose.lane_id == 0) {
     // Off the lanes (a shoulder, a gore): a lane the footprint reaches into, if any, so that a
     // vehicle half on the shoulder still blocks that lane.
-    std::optional<int> reach = road_->LaneAt(f.s, f.d - half_extent);
-    if (!reach) reach = road_->LaneAt(f.s, f.d + half_extent);
+    std::optional<int> reach = road_->LaneAt(pose.s, pose.d - half_extent);
+    if (!reach) reach = road_->LaneAt(pose.s, pose.d + half_extent);
     if (reach) pose.other_lane_id = *reach;
     return;
   }
-  pose.lane_id = at->lane_id;
-  pose.d_centre = at->d_centre;
-  pose.lane_width = at->width;
-  if (std::abs(at->d_centre) + half_extent > 0.5 * at->width) {
-    const std::optional<int> side =
-        at->d_centre >= 0.0 ? road_->LeftOf(at->lane_id, f.s) : road_->RightOf(at->lane_id, f.s);
+  if (std::abs(pose.d_centre) + half_extent > 0.5 * pose.lane_width) {
+    const std::optional<int> side = pose.d_centre >= 0.0 ? road_->LeftOf(pose.lane_id, pose.s)
+                                                         : road_->RightOf(pose.lane_id, pose.s);
     if (side) pose.other_lane_id = *side;
   }
 }

@@ -132,7 +132,10 @@ TEST(WorldTest, PosesOnACurvedRoad) {
       EXPECT_NEAR(pose.d_centre, c.d - Centre(c.lane), 1e-9);
       EXPECT_DOUBLE_EQ(pose.lane_width, kLaneWidth);
     } else {
-      EXPECT_EQ(pose.lane_width, 0.0);
+      // Off the lanes, against the nearest lane (the road frame's rule, shared with the
+      // prediction's features; the world's poses used to read 0 here).
+      EXPECT_NEAR(pose.d_centre, c.d - Centre(1), 1e-9);
+      EXPECT_DOUBLE_EQ(pose.lane_width, kLaneWidth);
       // 1.0 m left of the reference with a half width of 0.9 m: the footprint reaches 0.1 m.
       EXPECT_EQ(pose.other_lane_id, 0);
     }

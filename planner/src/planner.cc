@@ -22,8 +22,6 @@ namespace {
 constexpr std::size_t kEgo = 0;                     // the ego's index in every rollout world
 constexpr double kExecutionPeriod = kFrameSeconds;  // MakeDecisionDriver is called every cycle
 
-double WrapAngle(double a) { return std::remainder(a, 2.0 * M_PI); }
-
 std::string VehicleName(std::int64_t id) { return "vehicle " + std::to_string(id); }
 
 void CheckTracked(const TrackedVehicle& v, const std::string& who) {
@@ -55,17 +53,11 @@ VehicleHistory ObserveHistory(const Road& road, const TrackedVehicle& v) {
   h.id = v.id;
   h.length = v.shape.length;
   const std::size_t n = std::min(v.history.size(), static_cast<std::size_t>(kHistoryFrames));
-  double hint = 0;
-  bool have_hint = false;
+  std::optional<double> hint;
   for (std::size_t k = v.history.size() - n; k < v.history.size(); ++k) {
     const VehicleState& s = v.history[k];
-    const FrenetPoint f = have_hint ? road.reference().Project({s.x, s.y}, hint)
-                                    : road.reference().Project({s.x, s.y});
-    hint = f.s;
-    have_hint = true;
-    const double rel = WrapAngle(s.heading - road.reference().HeadingAt(f.s));
-    h.states.push_back(
-        Observe(road, f.s, f.d, s.speed * std::cos(rel), s.speed * std::sin(rel), rel));
+    h.states.push_back(road.FrameOf({s.x, s.y}, s.heading, s.speed, hint));
+    hint = h.states.back().s;
   }
   return h;
 }
@@ -269,7 +261,9 @@ struct CycleSetup {
   std::vector<Candidate> candidates;
 };
 
-std::vector<World::Vehicle> SimulatedVehicles(const Road& road, const PlanningInput& input,
+// `histories`: the road frames of input.vehicles, then of the ego (ObserveHistory).
+std::vector<World::Vehicle> SimulatedVehicles(const PlanningInput& input,
+                                              const std::vector<VehicleHistory>& histories,
                                               const PlannerConfig& config,
                                               std::vector<std::size_t>& input_index) {
   std::vector<World::Vehicle> vehicles;
@@ -278,10 +272,10 @@ std::vector<World::Vehicle> SimulatedVehicles(const Road& road, const PlanningIn
   ego.shape = input.ego.shape;
   ego.state = input.ego.now();
   vehicles.push_back(ego);
-  const double ego_s = road.reference().Project({ego.state.x, ego.state.y}).s;
+  const double ego_s = histories.back().last().s;
   for (std::size_t i = 0; i < input.vehicles.size(); ++i) {
     const TrackedVehicle& t = input.vehicles[i];
-    const double s = road.reference().Project({t.now().x, t.now().y}, ego_s).s;
+    const double s = histories[i].last().s;
     if (s > ego_s + config.simulation_ahead || s < ego_s - config.simulation_behind) continue;
     World::Vehicle v;
     v.id = t.id;
@@ -314,9 +308,14 @@ Decision MpdmPlanner::RunOnce(const PlanningInput& input, Deadline deadline) {
                                (v.id == input.ego.id ? "also the ego's" : "two vehicles") + ")");
     }
   }
+  // Every state's road frame, computed once per cycle: prediction, the range of the rollouts
+  // and the ego's lane all read them.
+  std::vector<VehicleHistory> histories;
+  histories.reserve(input.vehicles.size() + 1);
+  for (const TrackedVehicle& v : input.vehicles) histories.push_back(ObserveHistory(road, v));
+  histories.push_back(ObserveHistory(road, input.ego));
   const VehicleState& ego_now = input.ego.now();
-  const std::optional<LanePosition> ego_at = road.Locate(Eigen::Vector2d(ego_now.x, ego_now.y));
-  if (!ego_at) {
+  if (histories.back().last().lane_id == 0) {
     throw PlanningInputError("ego (" + VehicleName(input.ego.id) + "): off the road at x = " +
                              FormatNumber(ego_now.x) + ", y = " + FormatNumber(ego_now.y));
   }
@@ -325,10 +324,6 @@ Decision MpdmPlanner::RunOnce(const PlanningInput& input, Deadline deadline) {
   decision.input_stamp = input.stamp;
 
   // 1. Behaviour likelihoods of everyone (the ego is part of its neighbours' scene).
-  std::vector<VehicleHistory> histories;
-  histories.reserve(input.vehicles.size() + 1);
-  for (const TrackedVehicle& v : input.vehicles) histories.push_back(ObserveHistory(road, v));
-  histories.push_back(ObserveHistory(road, input.ego));
   const auto tp = std::chrono::steady_clock::now();
   std::vector<BehaviorLikelihood> predicted = predictor_->Predict(road, histories);
   decision.prediction_seconds =
@@ -338,7 +333,8 @@ Decision MpdmPlanner::RunOnce(const PlanningInput& input, Deadline deadline) {
 
   // 2. The rollout world: the ego first, then the vehicles near enough to matter.
   std::vector<std::size_t> input_index;
-  CycleSetup setup{World(&road, SimulatedVehicles(road, input, config_, input_index)), {}, {}, {}};
+  CycleSetup setup{
+      World(&road, SimulatedVehicles(input, histories, config_, input_index)), {}, {}, {}};
   const World& base = setup.base;
   const double ego_s = base.vehicle(kEgo).pose.s;
   const int ego_lane = base.vehicle(kEgo).pose.lane_id;

@@ -51,30 +51,6 @@ const char* ToString(NeighborSlot slot) {
   return "?";
 }
 
-ObservedState Observe(const Road& road, double s, double d, double v_long, double v_lat,
-                      double heading_rel) {
-  ObservedState o{s, d, v_long, v_lat, heading_rel, 0, 0.0, 3.66};
-  if (const std::optional<int> lane = road.LaneAt(s, d)) {
-    const Lane& l = road.lane(*lane);
-    o.lane_id = *lane;
-    o.d_centre = d - l.centre_offset(s);
-    o.lane_width = l.width(s);
-    return o;
-  }
-  // Off the lanes: lane-relative features against the nearest lane, lane id 0.
-  double best = std::numeric_limits<double>::infinity();
-  for (const Lane& l : road.lanes()) {
-    if (!l.ExistsAt(s)) continue;
-    const double dc = d - l.centre_offset(s);
-    if (std::abs(dc) < best) {
-      best = std::abs(dc);
-      o.d_centre = dc;
-      o.lane_width = l.width(s);
-    }
-  }
-  return o;
-}
-
 std::array<int, kNeighbors> SelectNeighbors(std::span<const VehicleHistory> vehicles,
                                             std::size_t target, const Road& road) {
   std::vector<NeighborCandidate> candidates;

@@ -41,6 +41,20 @@ struct LanePosition {
   double width = 0.0;     // lane width at s
 };
 
+// A vehicle's place and motion in the road's frame: the one definition the simulation (World's
+// poses) and the prediction's features (ObservedState) share.
+struct RoadFrame {
+  double s = 0, d = 0;           // Frenet position of the centre on the reference line, m
+  double v_long = 0, v_lat = 0;  // velocity along / across the road, m/s
+  double heading_rel = 0;        // heading relative to the road direction, rad
+  int lane_id = 0;               // lane holding the centre (0: off the lanes)
+  // Offset from that lane's centre (positive left) and its width. Off the lanes: against the
+  // nearest lane existing at s (a vehicle on the shoulder is so far from the outer lane); with no
+  // lane at s, 0 and 3.66.
+  double d_centre = 0;
+  double lane_width = 3.66;
+};
+
 struct SyntheticRoadSpec {
   std::string location = "synthetic";
   int main_lanes = 5;        // >= 1
@@ -88,6 +102,14 @@ class Road {
   std::optional<int> LaneAt(double s, double d) const;
   std::optional<LanePosition> Locate(const Eigen::Vector2d& p) const;
   std::optional<LanePosition> Locate(const FrenetPoint& f) const;
+
+  // The road frame at a Frenet position, the velocity given in the road frame.
+  RoadFrame FrameAt(double s, double d, double v_long, double v_lat, double heading_rel) const;
+  // The road frame of a world-frame state: projected onto the reference line (searching near
+  // `hint_s` when given: a vehicle moves on from where it was), heading and speed resolved along
+  // and across the road there.
+  RoadFrame FrameOf(const Eigen::Vector2d& xy, double heading, double speed,
+                    std::optional<double> hint_s = std::nullopt) const;
 
   // Lane centre as a Cartesian polyline over [s_begin, s_end], sampled every `step` m.
   Polyline LaneCentre(int lane_id, double step = 5.0) const;

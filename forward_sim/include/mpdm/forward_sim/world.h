@@ -12,14 +12,9 @@
 
 namespace mpdm {
 
-// A vehicle's place on the road, kept current by World::Update.
-struct RoadPose {
-  double s = 0, d = 0;  // on the road's reference line
-  int lane_id = 0;      // lane holding the centre (0: off the lanes)
-  double d_centre = 0;  // lateral offset from that lane's centre, positive left
-  double lane_width = 0;
-  double heading_rel = 0;        // heading relative to the road direction, rad
-  double v_long = 0, v_lat = 0;  // velocity along / across the road, m/s
+// A vehicle's place on the road (the road frame of common/road.h, which the prediction's
+// features use too), kept current by World::Update.
+struct RoadPose : RoadFrame {
   // A second lane the footprint reaches into (a vehicle astride a dividing line blocks both).
   int other_lane_id = 0;
 };
@@ -71,7 +66,8 @@ class World {
   const std::vector<int>& LaneOccupants(int lane_id) const;
 
  private:
-  void UpdatePose(Vehicle& v) const;
+  // Projects near the last pose, or anywhere on the road when `fresh` (a new vehicle).
+  void UpdatePose(Vehicle& v, bool fresh) const;
   void Reindex();
 
   const Road* road_;

@@ -41,19 +41,14 @@ enum class NeighborSlot : int {
 const char* ToString(NeighborSlot slot);
 
 // One observed frame of a vehicle in road coordinates (smoothed), the unit every feature is
-// computed from.
-struct ObservedState {
-  double s = 0, d = 0;           // reference-line Frenet position of the centre, m
-  double v_long = 0, v_lat = 0;  // m/s along / across the road
-  double heading_rel = 0;        // rad relative to the road direction
-  int lane_id = 0;               // lane of the centre (0: off the lanes)
-  double d_centre = 0;           // lateral offset from that lane's centre, m (positive left)
-  double lane_width = 3.66;      // m
-};
+// computed from: the road frame of common/road.h, the same the simulation's poses are.
+using ObservedState = RoadFrame;
 
-// Computes the lane-relative fields (lane_id, d_centre, lane_width) of a state from s and d.
-ObservedState Observe(const Road& road, double s, double d, double v_long, double v_lat,
-                      double heading_rel);
+// road.FrameAt: the lane-relative fields (lane_id, d_centre, lane_width) of a state from s and d.
+inline ObservedState Observe(const Road& road, double s, double d, double v_long, double v_lat,
+                             double heading_rel) {
+  return road.FrameAt(s, d, v_long, v_lat, heading_rel);
+}
 
 // A vehicle's recent history, oldest first, one state per 0.1 s, the last at the prediction time.
 struct VehicleHistory {
