@@ -28,6 +28,24 @@ double Sinc(double x) {
 
 }  // namespace
 
+std::optional<std::string> StateProblem(const VehicleState& s, const VehicleShape& shape) {
+  const double fields[] = {s.x, s.y, s.heading, s.speed, s.accel, s.curvature};
+  const char* names[] = {"x", "y", "heading", "speed", "accel", "curvature"};
+  for (int f = 0; f < 6; ++f) {
+    if (!std::isfinite(fields[f])) {
+      return std::string("state is not finite (") + names[f] + " = " + FormatNumber(fields[f]) +
+             ")";
+    }
+  }
+  if (s.speed < 0) return "speed must not be negative, got " + FormatNumber(s.speed);
+  if (!(shape.length > 0 && shape.width > 0 && std::isfinite(shape.length) &&
+        std::isfinite(shape.width))) {
+    return "shape must be positive and finite, got length " + FormatNumber(shape.length) +
+           " width " + FormatNumber(shape.width);
+  }
+  return std::nullopt;
+}
+
 void Validate(const VehicleLimits& limits) {
   CheckPositive(limits.max_accel, "max_accel");
   CheckPositive(limits.max_decel, "max_decel");

@@ -24,36 +24,14 @@ constexpr std::size_t kAllVehicles = 0;
 
 std::string VehicleName(std::int64_t id) { return "vehicle " + std::to_string(id); }
 
-bool IsValid(const VehicleState& s) {
-  return std::isfinite(s.x) && std::isfinite(s.y) && std::isfinite(s.heading) &&
-         std::isfinite(s.speed) && std::isfinite(s.accel) && std::isfinite(s.curvature) &&
-         s.speed >= 0.0;
-}
-
 void CheckVehicle(const World::Vehicle& v) {
-  const VehicleState& s = v.state;
-  const auto fail = [&v](const std::string& reason) {
-    throw std::invalid_argument(VehicleName(v.id) + ": " + reason);
-  };
-  if (!std::isfinite(s.x) || !std::isfinite(s.y) || !std::isfinite(s.heading) ||
-      !std::isfinite(s.speed) || !std::isfinite(s.accel) || !std::isfinite(s.curvature)) {
-    std::ostringstream out;
-    out << "state is not finite (x " << s.x << ", y " << s.y << ", heading " << s.heading
-        << ", speed " << s.speed << ", accel " << s.accel << ", curvature " << s.curvature << ")";
-    fail(out.str());
-  }
-  if (s.speed < 0.0) fail("speed must not be negative, got " + std::to_string(s.speed));
-  if (!(std::isfinite(v.shape.length) && v.shape.length > 0.0 && std::isfinite(v.shape.width) &&
-        v.shape.width > 0.0)) {
-    std::ostringstream out;
-    out << "shape must be positive and finite, got length " << v.shape.length << " width "
-        << v.shape.width;
-    fail(out.str());
+  if (const std::optional<std::string> problem = StateProblem(v.state, v.shape)) {
+    throw std::invalid_argument(VehicleName(v.id) + ": " + *problem);
   }
   try {
     Validate(v.limits);
   } catch (const std::invalid_argument& e) {
-    fail(std::string("limits.") + e.what());
+    throw std::invalid_argument(VehicleName(v.id) + ": limits." + e.what());
   }
 }
 
@@ -104,10 +82,8 @@ void World::SetStates(const std::vector<VehicleState>& states) {
   }
   // All or nothing: a bad state leaves the world as it was.
   for (std::size_t i = 0; i < states.size(); ++i) {
-    if (!IsValid(states[i])) {
-      Vehicle v = vehicles_[i];
-      v.state = states[i];
-      CheckVehicle(v);
+    if (const std::optional<std::string> problem = StateProblem(states[i], vehicles_[i].shape)) {
+      throw std::invalid_argument(VehicleName(vehicles_[i].id) + ": " + *problem);
     }
   }
   for (std::size_t i = 0; i < states.size(); ++i) vehicles_[i].state = states[i];
@@ -120,10 +96,8 @@ void World::SetState(std::size_t i, const VehicleState& state) {
                             std::to_string(vehicles_.size()) + " vehicles)");
   }
   // A NaN here would silently scramble the lane order; the check costs a few compares.
-  if (!IsValid(state)) {
-    Vehicle v = vehicles_[i];
-    v.state = state;
-    CheckVehicle(v);
+  if (const std::optional<std::string> problem = StateProblem(state, vehicles_[i].shape)) {
+    throw std::invalid_argument(VehicleName(vehicles_[i].id) + ": " + *problem);
   }
   vehicles_[i].state = state;
 }

@@ -26,23 +26,9 @@ std::string VehicleName(std::int64_t id) { return "vehicle " + std::to_string(id
 
 void CheckTracked(const TrackedVehicle& v, const std::string& who) {
   if (v.history.empty()) throw PlanningInputError(who + ": empty history");
-  if (!(v.shape.length > 0 && v.shape.width > 0 && std::isfinite(v.shape.length) &&
-        std::isfinite(v.shape.width))) {
-    throw PlanningInputError(who + ": length and width must be positive and finite");
-  }
   for (std::size_t k = 0; k < v.history.size(); ++k) {
-    const VehicleState& s = v.history[k];
-    const double fields[] = {s.x, s.y, s.heading, s.speed, s.accel, s.curvature};
-    const char* names[] = {"x", "y", "heading", "speed", "accel", "curvature"};
-    for (int f = 0; f < 6; ++f) {
-      if (!std::isfinite(fields[f])) {
-        throw PlanningInputError(who + ": history state " + std::to_string(k) + " has " + names[f] +
-                                 " = " + FormatNumber(fields[f]));
-      }
-    }
-    if (s.speed < 0) {
-      throw PlanningInputError(who + ": history state " + std::to_string(k) +
-                               " has a negative speed");
+    if (const std::optional<std::string> problem = StateProblem(v.history[k], v.shape)) {
+      throw PlanningInputError(who + ": history state " + std::to_string(k) + ": " + *problem);
     }
   }
 }

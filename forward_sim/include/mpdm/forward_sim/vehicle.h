@@ -4,6 +4,8 @@
 // lateral acceleration. The reference point is the vehicle's centre.
 
 #include <cstdint>
+#include <optional>
+#include <string>
 
 namespace mpdm {
 
@@ -32,6 +34,11 @@ struct VehicleState {
   double accel = 0;      // m/s^2, last applied
   double curvature = 0;  // 1/m, last applied
 };
+
+// What is wrong with a state and shape, or nullopt for a valid pair: every field finite, speed
+// >= 0, length and width positive ("state is not finite (x = nan)", "speed must not be negative,
+// got -1", ...). The one rule of a valid vehicle, which the world and the planner's input check.
+std::optional<std::string> StateProblem(const VehicleState& state, const VehicleShape& shape);
 
 // What a driver commands; the model clamps it to the limits.
 struct Control {
