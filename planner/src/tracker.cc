@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <set>
 #include <stdexcept>
 
 #include "mpdm/common/error.h"
@@ -176,17 +175,16 @@ std::optional<std::string> SceneTracker::Staleness(double now) const {
 
 void SceneTracker::ObserveFrame(const World& world, std::size_t ego, double stamp) {
   CheckArgument(ego < world.size(), "SceneTracker::ObserveFrame", "no vehicle at the ego's index");
-  std::set<std::int64_t> present;
   for (std::size_t i = 0; i < world.size(); ++i) {
     const World::Vehicle& v = world.vehicle(i);
     if (i == ego) {
       AddEgo(SampleOf(v, stamp), 0, stamp);
     } else {
-      present.insert(v.id);
       AddVehicle(SampleOf(v, stamp), 0, stamp);
     }
   }
-  std::erase_if(vehicles_, [&](const auto& kv) { return !present.contains(kv.first); });
+  // Whoever this frame did not refresh has left the world (or sent a sample that was dropped).
+  std::erase_if(vehicles_, [&](const auto& kv) { return kv.second.last_rx != stamp; });
 }
 
 PlanningInput SceneTracker::Input() const {
