@@ -6,12 +6,16 @@
 //                policies, so rollouts = 9 x scenarios
 //     predictor  vbin (models/vbin.safetensors) or cv (constant velocity)
 //   BM_CycleEdgeLane/30/16: the ego in the leftmost lane (6 policies).
+//   BM_TrackerFrame/<vehicles>: the ego loop's tracker fed one whole world frame (what the
+//     closed loop does every 0.1 s; a DDS source publishing a whole road is the same work), in
+//     steady state, and the planner's input taken from it.
 
 #include <random>
 
 #include <benchmark/benchmark.h>
 
 #include "mpdm/planner/planner.h"
+#include "mpdm/planner/tracker.h"
 #include "planner_test_scenes.h"
 
 namespace mpdm {
@@ -85,6 +89,34 @@ BENCHMARK(BM_CycleEdgeLane)
     ->Args({0, 30, 16, 2})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+
+void BM_TrackerFrame(benchmark::State& state) {
+  const Road& road = FiveLanes();
+  const PlanningInput scene = Scene(static_cast<int>(state.range(0)), 3);
+  std::vector<World::Vehicle> vehicles;
+  const auto add = [&](const TrackedVehicle& t) {
+    World::Vehicle v;
+    v.id = t.id;
+    v.state = t.now();
+    vehicles.push_back(v);
+  };
+  add(scene.ego);
+  for (const TrackedVehicle& t : scene.vehicles) add(t);
+  World world(&road, vehicles);
+  SceneTracker tracker(&road);
+  double t = 0;
+  std::size_t handed = 0;
+  for (auto _ : state) {
+    tracker.ObserveFrame(world, 0, t);
+    const PlanningInput in = tracker.Input();
+    handed = in.vehicles.size();
+    benchmark::DoNotOptimize(in.ego.history.data());
+    t += 0.1;
+  }
+  state.counters["handed_to_planner"] = static_cast<double>(handed);
+}
+
+BENCHMARK(BM_TrackerFrame)->ArgName("vehicles")->Arg(30)->Arg(300)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace mpdm
