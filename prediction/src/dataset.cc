@@ -42,8 +42,10 @@ constexpr int kHighDLkFuture = 40;  // highD LK samples keep 4 s of observed fut
 // (the features a sample has); a change of selection alone leaves trained models valid.
 constexpr int kSampleRulesRevision = 2;  // 2: the highD rules
 
-ObservedState StateOf(const Road& road, const TrackPoint& p) {
-  // Recordings live on a straight reference line along x (recording.h): s = x, d = y.
+// A recorded point's road frame. Recordings live on a straight reference line along x
+// (recording.h): s = x, d = y and the velocities are already along and across the road, so no
+// projection is needed (the world-frame state of a point is forward_sim's StateOf).
+ObservedState RecordedFrame(const Road& road, const TrackPoint& p) {
   return Observe(road, p.x, p.y, p.vx, p.vy, p.heading);
 }
 
@@ -356,7 +358,7 @@ VehicleHistory BehaviorDataset::History(std::uint32_t recording, std::int32_t tr
   h.length = tr.length;
   for (std::int32_t f = std::max(tr.first_frame(), frame - (kHistoryFrames - 1));
        f <= std::min(frame, tr.last_frame()); ++f) {
-    h.states.push_back(StateOf(road, *tr.At(f)));
+    h.states.push_back(RecordedFrame(road, *tr.At(f)));
   }
   return h;
 }
@@ -365,7 +367,7 @@ ObservedState BehaviorDataset::StateAt(std::uint32_t recording, std::int32_t tra
                                        std::int32_t frame) const {
   const TrackPoint* p = CheckedTrack(recording, track).At(frame);
   MPDM_CHECK_ARGUMENT(p != nullptr, "frame", "not covered by the track");
-  return StateOf(recordings_[recording].road, *p);
+  return RecordedFrame(recordings_[recording].road, *p);
 }
 
 void BehaviorDataset::Gather(std::span<const std::size_t> ids, const FeatureNormalization& norm,
