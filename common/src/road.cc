@@ -289,7 +289,7 @@ RoadFrame Road::FrameAt(double s, double d, double v_long, double v_lat, double 
 RoadFrame Road::FrameOf(const Eigen::Vector2d& xy, double heading, double speed,
                         std::optional<double> hint_s) const {
   const FrenetPoint f = hint_s ? reference_.Project(xy, *hint_s) : reference_.Project(xy);
-  const double rel = std::remainder(heading - reference_.HeadingAt(f.s), 2.0 * std::numbers::pi);
+  const double rel = WrapAngle(heading - reference_.HeadingAt(f.s));
   return FrameAt(f.s, f.d, speed * std::cos(rel), speed * std::sin(rel), rel);
 }
 

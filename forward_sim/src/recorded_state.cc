@@ -11,7 +11,7 @@ VehicleState StateOf(const Road& road, const TrackPoint& p) {
   const double speed = std::hypot(p.vx, p.vy);
   s.speed = speed;
   const double s_ref = road.reference().Project({p.x, p.y}).s;
-  s.heading = std::remainder(road.reference().HeadingAt(s_ref) + p.heading, 2.0 * M_PI);
+  s.heading = WrapAngle(road.reference().HeadingAt(s_ref) + p.heading);
   if (speed > kRecordedCrawlSpeed) {
     s.accel = (p.ax * p.vx + p.ay * p.vy) / speed;
     s.curvature = (p.vx * p.ay - p.vy * p.ax) / (speed * speed * speed);

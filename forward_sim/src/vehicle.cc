@@ -29,6 +29,7 @@ double Sinc(double x) {
 }  // namespace
 
 std::optional<std::string> StateProblem(const VehicleState& s, const VehicleShape& shape) {
+  if (IsValidState(s, shape)) return std::nullopt;
   const double fields[] = {s.x, s.y, s.heading, s.speed, s.accel, s.curvature};
   const char* names[] = {"x", "y", "heading", "speed", "accel", "curvature"};
   for (int f = 0; f < 6; ++f) {

@@ -82,8 +82,9 @@ void World::SetStates(const std::vector<VehicleState>& states) {
   }
   // All or nothing: a bad state leaves the world as it was.
   for (std::size_t i = 0; i < states.size(); ++i) {
-    if (const std::optional<std::string> problem = StateProblem(states[i], vehicles_[i].shape)) {
-      throw std::invalid_argument(VehicleName(vehicles_[i].id) + ": " + *problem);
+    if (!IsValidState(states[i], vehicles_[i].shape)) {
+      throw std::invalid_argument(VehicleName(vehicles_[i].id) + ": " +
+                                  *StateProblem(states[i], vehicles_[i].shape));
     }
   }
   for (std::size_t i = 0; i < states.size(); ++i) vehicles_[i].state = states[i];
@@ -96,8 +97,9 @@ void World::SetState(std::size_t i, const VehicleState& state) {
                             std::to_string(vehicles_.size()) + " vehicles)");
   }
   // A NaN here would silently scramble the lane order; the check costs a few compares.
-  if (const std::optional<std::string> problem = StateProblem(state, vehicles_[i].shape)) {
-    throw std::invalid_argument(VehicleName(vehicles_[i].id) + ": " + *problem);
+  if (!IsValidState(state, vehicles_[i].shape)) {
+    throw std::invalid_argument(VehicleName(vehicles_[i].id) + ": " +
+                                *StateProblem(state, vehicles_[i].shape));
   }
   vehicles_[i].state = state;
 }
@@ -143,11 +145,16 @@ void World::Remove(std::size_t i) {
 
 void World::UpdatePose(Vehicle& v, bool fresh) const {
   RoadPose& pose = v.pose;
+  // Road::FrameOf's steps, spelled out because the footprint below needs the same cos and sin of
+  // the relative heading (a second sincos per vehicle-step would cost about 8 % of a world step).
+  const Polyline& reference = road_->reference();
+  const Eigen::Vector2d xy(v.state.x, v.state.y);
+  const FrenetPoint f = fresh ? reference.Project(xy) : reference.Project(xy, pose.s);
+  const double rel = WrapAngle(v.state.heading - reference.HeadingAt(f.s));
+  const double c = std::cos(rel);
+  const double sn = std::sin(rel);
   static_cast<RoadFrame&>(pose) =
-      road_->FrameOf({v.state.x, v.state.y}, v.state.heading, v.state.speed,
-                     fresh ? std::nullopt : std::optional<double>(pose.s));
-  const double c = std::cos(pose.heading_rel);
-  const double sn = std::sin(pose.heading_rel);
+      road_->FrameAt(f.s, f.d, v.state.speed * c, v.state.speed * sn, rel);
   const double half_extent = 0.5 * (v.shape.length * std::abs(sn) + v.shape.width * std::abs(c));
   pose.other_lane_id = 0;
   if (pose.lane_id == 0) {

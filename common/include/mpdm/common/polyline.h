@@ -6,12 +6,22 @@
 // to the LEFT of the direction of travel. Beyond the ends the first and last segments are
 // extended, so s < 0 and s > length() are valid.
 
+#include <cmath>
 #include <cstdint>
+#include <numbers>
 #include <vector>
 
 #include <Eigen/Core>
 
 namespace mpdm {
+
+// `a` wrapped into [-pi, pi] (std::remainder's result). An angle already in range is returned as
+// it is without the call: the simulation wraps a relative heading per vehicle-step, nearly always
+// in range, and std::remainder was 7 % of a world step.
+inline double WrapAngle(double a) {
+  return a > std::numbers::pi || a < -std::numbers::pi ? std::remainder(a, 2.0 * std::numbers::pi)
+                                                       : a;
+}
 
 struct FrenetPoint {
   double s = 0.0;

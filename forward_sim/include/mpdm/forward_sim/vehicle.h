@@ -3,6 +3,7 @@
 // (kappa = tan(steer) / wheelbase), with bounded curvature, curvature rate, longitudinal and
 // lateral acceleration. The reference point is the vehicle's centre.
 
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -39,6 +40,12 @@ struct VehicleState {
 // >= 0, length and width positive ("state is not finite (x = nan)", "speed must not be negative,
 // got -1", ...). The one rule of a valid vehicle, which the world and the planner's input check.
 std::optional<std::string> StateProblem(const VehicleState& state, const VehicleShape& shape);
+// !StateProblem(state, shape), inline and without building a message: for the checks on every
+// simulation step. (A sum of finite values that overflows only sends a valid state the long way.)
+inline bool IsValidState(const VehicleState& s, const VehicleShape& shape) {
+  return std::isfinite(s.x + s.y + s.heading + s.speed + s.accel + s.curvature) && s.speed >= 0 &&
+         shape.length > 0 && shape.width > 0 && std::isfinite(shape.length + shape.width);
+}
 
 // What a driver commands; the model clamps it to the limits.
 struct Control {
