@@ -53,6 +53,7 @@ PlanningInput PlanningInputFromRecording(const Recording& recording, std::int32_
                                          std::int64_t ego_id) {
   SceneTracker tracker(&recording.road);
   std::set<std::int64_t> present;
+  bool ego_at_frame = false;
   for (std::int32_t f = frame - kHistoryFrames + 1; f <= frame; ++f) {
     const double stamp = kFrameSeconds * f;
     for (const Track& track : recording.tracks) {
@@ -66,17 +67,14 @@ PlanningInput PlanningInputFromRecording(const Recording& recording, std::int32_
                                .shape = {track.length, track.width}};
       if (track.vehicle_id == ego_id) {
         tracker.AddEgo(sample, 0, stamp);
+        ego_at_frame = ego_at_frame || f == frame;
       } else {
         tracker.AddVehicle(sample, 0, stamp);
         if (f == frame) present.insert(track.vehicle_id);
       }
     }
   }
-  const TrackPoint* ego = nullptr;
-  for (const Track& track : recording.tracks) {
-    if (track.vehicle_id == ego_id && track.At(frame) != nullptr) ego = track.At(frame);
-  }
-  if (ego == nullptr || !tracker.has_ego()) {
+  if (!ego_at_frame) {
     throw InputError(recording.source + ": vehicle " + std::to_string(ego_id) +
                      " is not present at frame " + std::to_string(frame));
   }

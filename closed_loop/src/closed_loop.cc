@@ -87,7 +87,7 @@ Control PlannerEgoDriver::Act(const World& world, std::size_t self, double t) {
   State& st = *state_;
   if (t > st.last_t) {
     Observe(world, self, t);
-    const EgoCycle cycle = st.loop.Plan(t);
+    const EgoCycle& cycle = st.loop.Plan(t);
     const Decision& d = cycle.decision;
     st.stats->input_errors += cycle.input_rejected ? 1 : 0;
     st.stats->planning_ms.push_back(1e3 * d.planning_seconds);

@@ -111,18 +111,18 @@ bool PlannerNode::Impl::Drain(double now) {
 }
 
 void PlannerNode::Impl::Cycle(double now, const std::optional<std::string>& stale) {
-  EgoCycle cycle;
+  const EgoCycle* cycle = nullptr;
   try {
-    cycle = loop.Plan(now, stale);
+    cycle = &loop.Plan(now, stale);
   } catch (const std::exception& e) {
     base.Log(std::string("planner: no decision for this cycle: ") + e.what());
     const std::lock_guard lock(mutex);
     ++stats.planning_errors;
     return;
   }
-  Publish(cycle.decision, Now() - now);
+  Publish(cycle->decision, Now() - now);
   const std::lock_guard lock(mutex);
-  stats.planning_errors += cycle.input_rejected ? 1 : 0;
+  stats.planning_errors += cycle->input_rejected ? 1 : 0;
 }
 
 void PlannerNode::Impl::Publish(const Decision& decision, double cycle_s) {

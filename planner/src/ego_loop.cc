@@ -45,7 +45,7 @@ EgoLoop::EgoLoop(std::unique_ptr<MpdmPlanner> planner, const Road* road, EgoLoop
   planner_->Init(road);
 }
 
-EgoCycle EgoLoop::Plan(double now, std::optional<std::string> stale) {
+const EgoCycle& EgoLoop::Plan(double now, std::optional<std::string> stale) {
   if (!stale) stale = tracker_.Staleness(now);
   PlanningInput input = tracker_.Input();
   input.desired_speed = options_.desired_speed;
@@ -68,8 +68,8 @@ EgoCycle EgoLoop::Plan(double now, std::optional<std::string> stale) {
   if (!cycle.decision.fallback) {
     previous_ = PreviousDecision{cycle.decision.policy, cycle.decision.target_lane};
   }
-  last_ = cycle.decision;
-  return cycle;
+  last_ = std::move(cycle);  // moved, not copied: a decision holds every policy's trajectory
+  return *last_;
 }
 
 }  // namespace mpdm

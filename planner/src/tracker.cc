@@ -64,8 +64,8 @@ std::string DropCounters::Summary() const {
 
 std::optional<DropReason> CheckSample(const StateSample& s, const Road& road) {
   const VehicleState& v = s.state;
-  // StateProblem's rule (finite, speed >= 0, positive shape), each failure with its own reason,
-  // plus the stamp and the bounds of the plausible.
+  // StateProblem's rule (finite, speed >= 0, positive shape) written out again here, because each
+  // failure is counted under its own reason; plus the stamp and the bounds of the plausible.
   if (!AllFinite({s.stamp, v.x, v.y, v.heading, v.speed, v.accel, v.curvature, s.shape.length,
                   s.shape.width})) {
     return DropReason::kNonFinite;

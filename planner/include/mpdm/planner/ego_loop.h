@@ -81,18 +81,18 @@ class EgoLoop {
   // tracker finds the inputs stale; else RunOnce within options.planning_deadline_s, and the
   // flagged fallback when the planner refuses the input. The last planned (non-fallback)
   // decision seeds the next cycle's consistency term. Precondition: tracker().has_ego()
-  // (std::logic_error).
-  EgoCycle Plan(double now, std::optional<std::string> stale = std::nullopt);
+  // (std::logic_error). The cycle is the loop's own, valid until the next Plan.
+  const EgoCycle& Plan(double now, std::optional<std::string> stale = std::nullopt);
 
   // The decision of the last cycle, null before the first.
-  const Decision* last_decision() const { return last_ ? &*last_ : nullptr; }
+  const Decision* last_decision() const { return last_ ? &last_->decision : nullptr; }
 
  private:
   std::unique_ptr<MpdmPlanner> planner_;
   EgoLoopOptions options_;
   SceneTracker tracker_;
   std::optional<PreviousDecision> previous_;
-  std::optional<Decision> last_;
+  std::optional<EgoCycle> last_;
 };
 
 }  // namespace mpdm
