@@ -17,60 +17,42 @@
 #include <string>
 #include <vector>
 
+#include "forward_benchmark.h"
 #include "mpdm/common/units.h"
 #include "mpdm/prediction/behavior_predictor.h"
 #include "mpdm/prediction/models.h"
+#include "synthetic_batch.h"
 
 namespace mpdm {
 namespace {
 
-// Targets are rows 0..N_a-1 along a road; each one's 8 neighbours: the 4 nearest other targets
-// and 4 of the non-target rows near it (2 N_a of them), so rows are shared by several targets as
-// in real traffic.
-BehaviorBatch Scene(int targets, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  auto uniform = [&] { return static_cast<float>(nn::UniformDraw(rng, -1, 1)); };
-  const int others = 2 * targets, vehicles = targets + others;
-  BehaviorBatch b;
-  b.maneuver.resize(vehicles, kHistoryFrames * kManeuverFeatures);
-  for (Eigen::Index i = 0; i < b.maneuver.size(); ++i) b.maneuver.data()[i] = uniform();
-  for (int a = 0; a < targets; ++a) {
-    b.target_row.push_back(a);
-    for (int j = 0; j < kNeighbors; ++j) {
-      int row;
-      if (j < 4 && targets > 1) {
-        const int offset = (j / 2 + 1) * (j % 2 == 0 ? 1 : -1);  // +1, -1, +2, -2
-        row = ((a + offset) % targets + targets) % targets;
-        if (row == a) row = targets + (2 * a) % others;
-      } else {
-        row = targets + (2 * a + j) % others;
-      }
-      b.neighbor_row.push_back(row);
-    }
-    b.label.push_back(-1);
-  }
-  b.connection.resize(Eigen::Index{targets} * kNeighbors, kConnectionFeatures);
-  for (Eigen::Index i = 0; i < b.connection.size(); ++i) b.connection.data()[i] = uniform();
-  return b;
+// Multiply-add FLOPs (2 per multiply-add) of the matrix products of one forward pass, the
+// elementwise gates and activations left out (a few per cent).
+double ProductFlops(const std::string& kind, const BehaviorNetConfig& c, const BehaviorBatch& b) {
+  const auto gru = [&](double rows) {
+    const double g = 3.0 * c.encoding;
+    return rows * 2 * (c.frames * c.maneuver_features * g + (c.frames - 1) * c.encoding * g);
+  };
+  const double targets = b.num_targets();
+  const double decoder = 2.0 * c.decoder_hidden * c.classes;
+  if (kind == "vlstm")
+    return gru(targets) + targets * (2.0 * c.encoding * c.decoder_hidden + decoder);
+  const double piu = 2.0 * c.neighbors * (2 * c.encoding + c.connection_features) * c.piu;
+  const double niu = 2.0 * (c.neighbors * c.piu * c.niu_hidden + c.niu_hidden * c.niu_hidden +
+                            c.niu_hidden * c.niu_output);
+  return gru(b.num_vehicles()) +
+         targets * (piu + niu + 2.0 * (c.niu_output + c.encoding) * c.decoder_hidden + decoder);
 }
 
 void BM_Inference(benchmark::State& state, const std::string& kind) {
   const int targets = static_cast<int>(state.range(0));
   Eigen::setNbThreads(1);
   auto net = MakeBehaviorNet<float>(kind, BehaviorNetConfig{}, 1);
-  net->set_training(false);
-  const BehaviorBatch scene = Scene(targets, 2);
-  nn::Matrix<float> logits;
-  net->Forward(scene, logits);  // sizes the buffers
-  for (auto _ : state) {
-    net->Forward(scene, logits);
-    benchmark::DoNotOptimize(logits.data());
-    benchmark::ClobberMemory();
-  }
+  const BehaviorBatch scene = SyntheticBehaviorBatch(targets, 2);
+  TimeForward(state, *net, scene);
   state.counters["vehicles"] = scene.num_vehicles();
-  state.counters["per_target"] = benchmark::Counter(
-      static_cast<double>(targets),
-      benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.counters["flops"] = benchmark::Counter(ProductFlops(kind, net->config(), scene),
+                                               benchmark::Counter::kIsIterationInvariantRate);
 }
 
 BENCHMARK_CAPTURE(BM_Inference, vbin, std::string("vbin"))
@@ -85,6 +67,25 @@ BENCHMARK_CAPTURE(BM_Inference, vlstm, std::string("vlstm"))
     ->Arg(32)
     ->Arg(128)
     ->Unit(benchmark::kMicrosecond);
+
+// What one core reaches on a large float matrix product with the same Eigen GEMM kernel as the
+// networks' layers: the practical peak the forward pass's FLOP rate is measured against
+// (docs/speed.md). "flops" is the rate in FLOP/s (multiply and add counted apart).
+void BM_GemmPeak(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  Eigen::setNbThreads(1);
+  const nn::Matrix<float> a = nn::Matrix<float>::Random(n, n), b = nn::Matrix<float>::Random(n, n);
+  nn::Matrix<float> c(n, n);
+  for (auto _ : state) {
+    c.noalias() = a * b.transpose();
+    benchmark::DoNotOptimize(c.data());
+    benchmark::ClobberMemory();
+  }
+  state.counters["flops"] =
+      benchmark::Counter(2.0 * n * n * n, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+BENCHMARK(BM_GemmPeak)->Arg(512)->Arg(1024)->Unit(benchmark::kMicrosecond);
 
 // Dense traffic on a straight five-lane road: vehicles 25 m apart in each lane, 20-30 m/s, up to
 // 0.3 m/s of lateral drift and 0.5 m off their lane centre, 2 s of steady history each.
@@ -130,9 +131,7 @@ void BM_Predict(benchmark::State& state, const std::string& kind) {
     benchmark::DoNotOptimize(out.data());
     benchmark::ClobberMemory();
   }
-  state.counters["per_target"] = benchmark::Counter(
-      static_cast<double>(vehicles),
-      benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  CountPerTarget(state, vehicles);
 }
 
 BENCHMARK_CAPTURE(BM_Predict, vbin, std::string("vbin"))
