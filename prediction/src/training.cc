@@ -156,6 +156,56 @@ TrainingDataProvenance DescribeTrainingData(const BehaviorDataset& dataset) {
   return out;
 }
 
+TrainingStep::TrainingStep(BehaviorNet<float>& net, const nn::AdamOptions& adam, int threads,
+                           double clip_norm)
+    : net_(net), adam_(net.parameters(), adam), threads_(threads), clip_norm_(clip_norm) {
+  MPDM_CHECK_ARGUMENT(threads == 1 || threads == 2, "threads", "must be 1 or 2");
+  MPDM_CHECK_ARGUMENT(clip_norm > 0, "clip_norm", "must be positive");
+  if (threads == 2) replica_ = net.Clone();
+}
+
+double TrainingStep::Run(const BehaviorBatch& batch, std::span<const float> weights) {
+  const int n = batch.num_targets();
+  MPDM_CHECK_ARGUMENT(n >= threads_, "batch",
+                      "has " + std::to_string(n) + " targets, fewer than the " +
+                          std::to_string(threads_) + " threads");
+  if (weights.empty()) {
+    ones_.assign(static_cast<std::size_t>(n), 1.0f);
+    weights = ones_;
+  }
+  MPDM_CHECK_ARGUMENT(
+      weights.size() == static_cast<std::size_t>(n), "weights",
+      "has " + std::to_string(weights.size()) + " entries for " + std::to_string(n) + " targets");
+  const double denominator = std::accumulate(weights.begin(), weights.end(), 0.0);
+  const int half = n / threads_;
+  double part_loss[2] = {0, 0};
+  const auto run = [&](int r) {
+    BehaviorNet<float>& net = r == 0 ? net_ : *replica_;
+    const int first = r * half;
+    const int count = r + 1 == threads_ ? n - first : half;
+    const BehaviorBatch& part = threads_ == 1 ? batch : (parts_[r] = SubBatch(batch, first, count));
+    net.Forward(part, logits_[r]);
+    part_loss[r] = nn::SoftmaxNll<float>(
+        logits_[r], part.label, &dlogits_[r],
+        weights.subspan(static_cast<std::size_t>(first), static_cast<std::size_t>(count)),
+        static_cast<float>(denominator));
+    net.Backward(dlogits_[r]);
+  };
+  net_.parameters().ZeroGrad();
+  if (replica_) {
+    replica_->parameters().ZeroGrad();
+    std::thread other(run, 1);
+    run(0);
+    other.join();
+    net_.parameters().AddGradientsFrom(replica_->parameters());
+  } else {
+    run(0);
+  }
+  if (std::isfinite(nn::ClipGradientNorm(net_.parameters(), clip_norm_))) adam_.Step();
+  if (replica_) replica_->parameters().CopyValuesFrom(net_.parameters());
+  return part_loss[0] + part_loss[1];
+}
+
 TrainResult TrainBehaviorModel(const BehaviorDataset& ds, const TrainOptions& options,
                                const TrainProgress& progress) {
   MPDM_CHECK_ARGUMENT(options.batch_size >= 2, "batch_size", "must be at least 2");
@@ -189,13 +239,14 @@ TrainResult TrainBehaviorModel(const BehaviorDataset& ds, const TrainOptions& op
     model.normalization = init.normalization;
     model.normalization.virtual_neighbors = options.virtual_neighbors;
   }
-  std::vector<std::unique_ptr<BehaviorNet<float>>> replicas;
-  for (int r = 1; r < options.threads; ++r) replicas.push_back(model.net->Clone());
   MPDM_CHECK_ARGUMENT(options.weight_decay >= 0 && std::isfinite(options.weight_decay),
                       "weight_decay", "must be non-negative and finite");
-  nn::Adam<float> adam(model.net->parameters(), {.lr = options.learning_rate,
-                                                 .weight_decay = options.weight_decay,
-                                                 .decoupled_weight_decay = true});
+  TrainingStep training_step(*model.net,
+                             {.lr = options.learning_rate,
+                              .weight_decay = options.weight_decay,
+                              .decoupled_weight_decay = true},
+                             options.threads, options.clip_norm);
+  nn::Adam<float>& adam = training_step.adam();
 
   // Inverse class frequency, normalised to mean 1 over the training samples.
   std::array<double, kBehaviors> class_weight{1, 1, 1};
@@ -235,9 +286,7 @@ TrainResult TrainBehaviorModel(const BehaviorDataset& ds, const TrainOptions& op
   }
 
   BehaviorBatch batch;
-  std::vector<BehaviorBatch> parts(static_cast<std::size_t>(options.threads));
-  std::vector<nn::Matrix<float>> logits(parts.size()), dlogits(parts.size());
-  std::vector<double> part_loss(parts.size());
+  std::vector<float> weights;
   const int steps =
       static_cast<int>((train.size() + static_cast<std::size_t>(options.batch_size) - 1) /
                        static_cast<std::size_t>(options.batch_size));
@@ -254,42 +303,11 @@ TrainResult TrainBehaviorModel(const BehaviorDataset& ds, const TrainOptions& op
           std::min(train.size() - b, static_cast<std::size_t>(options.batch_size));
       ds.Gather(std::span(train).subspan(b, n), model.normalization, batch,
                 model.net->needs_grid());
-      std::vector<float> weights(n);
-      double denominator = 0;
+      weights.resize(n);
       for (std::size_t i = 0; i < n; ++i) {
         weights[i] = static_cast<float>(class_weight[static_cast<std::size_t>(batch.label[i])]);
-        denominator += weights[i];
       }
-      const int half = static_cast<int>(n) / options.threads;
-      const auto run = [&](int r) {
-        BehaviorNet<float>& net = r == 0 ? *model.net : *replicas[static_cast<std::size_t>(r - 1)];
-        const int first = r * half;
-        const int count = r + 1 == options.threads ? static_cast<int>(n) - first : half;
-        BehaviorBatch& part = parts[static_cast<std::size_t>(r)];
-        part = options.threads == 1 ? batch : SubBatch(batch, first, count);
-        net.Forward(part, logits[static_cast<std::size_t>(r)]);
-        part_loss[static_cast<std::size_t>(r)] = nn::SoftmaxNll<float>(
-            logits[static_cast<std::size_t>(r)], part.label, &dlogits[static_cast<std::size_t>(r)],
-            std::span<const float>(weights).subspan(static_cast<std::size_t>(first),
-                                                    static_cast<std::size_t>(count)),
-            static_cast<float>(denominator));
-        net.Backward(dlogits[static_cast<std::size_t>(r)]);
-      };
-      model.net->parameters().ZeroGrad();
-      for (auto& rep : replicas) rep->parameters().ZeroGrad();
-      if (options.threads == 2) {
-        std::thread other(run, 1);
-        run(0);
-        other.join();
-        model.net->parameters().AddGradientsFrom(replicas[0]->parameters());
-      } else {
-        run(0);
-      }
-      const double loss = std::accumulate(part_loss.begin(), part_loss.end(), 0.0);
-      if (std::isfinite(nn::ClipGradientNorm(model.net->parameters(), options.clip_norm))) {
-        adam.Step();
-      }
-      for (auto& rep : replicas) rep->parameters().CopyValuesFrom(model.net->parameters());
+      const double loss = training_step.Run(batch, weights);
       loss_sum += loss * static_cast<double>(n);
       if (progress) {
         const double done = static_cast<double>(b + n);

@@ -13,6 +13,7 @@
 #include "generated_dataset.h"
 #include "mpdm/common/error.h"
 #include "mpdm/prediction/safetensors.h"
+#include "synthetic_batch.h"
 
 namespace mpdm {
 namespace {
@@ -180,6 +181,62 @@ void EditNormalization(const std::string& path, const auto& edit) {
   edit(n);
   file.metadata["normalization"] = n.dump();
   WriteSafetensors(path, file);
+}
+
+// The step on two replicas (half the batch each, gradients summed) moves the weights as the
+// step on one does: the loss's denominator is the whole batch's on both halves.
+TEST(TrainingStepTest, TwoReplicasTakeTheStepOfOne) {
+  const BehaviorNetConfig small{.encoding = 8, .piu = 8, .niu_hidden = 16, .niu_output = 8,
+                                .decoder_hidden = 8};
+  const BehaviorBatch batch = SyntheticBehaviorBatch(10, 4);
+  const std::vector<float> weights = {1, 2, 1, 0.5f, 1, 1, 3, 1, 1, 1};
+  auto one = MakeBehaviorNet<float>("vbin", small, 5);
+  auto two = MakeBehaviorNet<float>("vbin", small, 5);
+  TrainingStep step1(*one, {}, 1, 5.0), step2(*two, {}, 2, 5.0);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(step1.Run(batch, weights), step2.Run(batch, weights), 1e-5);
+  }
+  for (int i = 0; i < one->parameters().size(); ++i) {
+    SCOPED_TRACE(one->parameters()[i].name);
+    EXPECT_LT((one->parameters()[i].value - two->parameters()[i].value).cwiseAbs().maxCoeff(),
+              1e-5);
+  }
+  EXPECT_EQ(step2.adam().steps(), 3);
+}
+
+// Adam's first step moves every weight with a gradient by lr against its sign (m / sqrt(v) =
+// g / |g| after bias correction), whatever the gradient's size: the step ran, once.
+TEST(TrainingStepTest, TheFirstStepIsAdamsSignStep) {
+  auto net = MakeBehaviorNet<float>("vlstm", {.encoding = 6, .decoder_hidden = 5}, 2);
+  auto before = net->Clone();
+  const BehaviorBatch batch = SyntheticBehaviorBatch(6, 9);
+  TrainingStep step(*net, {.lr = 0.01}, 1, 1e6);  // no clipping
+  const double loss = step.Run(batch);
+  EXPECT_GT(loss, 0);
+  const nn::Parameter<float>& w = net->parameters()[0];  // encoder.weight_ih
+  const nn::Parameter<float>& w0 = before->parameters()[0];
+  int moved = 0;
+  for (Eigen::Index k = 0; k < w.value.size(); ++k) {
+    const float g = w.grad.data()[k], delta = w.value.data()[k] - w0.value.data()[k];
+    if (std::abs(g) < 1e-6f) continue;
+    EXPECT_NEAR(delta, g > 0 ? -0.01f : 0.01f, 1e-4f);
+    ++moved;
+  }
+  EXPECT_GT(moved, w.value.size() / 2);
+}
+
+TEST(TrainingStepTest, RefusesBadArgumentsByName) {
+  auto net = MakeBehaviorNet<float>("vlstm", {.encoding = 4, .decoder_hidden = 4}, 1);
+  EXPECT_THAT([&] { TrainingStep(*net, {}, 3, 5.0); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("threads")));
+  EXPECT_THAT([&] { TrainingStep(*net, {}, 1, 0.0); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("clip_norm")));
+  TrainingStep step(*net, {}, 2, 5.0);
+  EXPECT_THAT([&] { step.Run(SyntheticBehaviorBatch(1, 1)); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("fewer than the 2")));
+  const std::vector<float> short_weights = {1, 1};
+  EXPECT_THAT([&] { step.Run(SyntheticBehaviorBatch(3, 1), short_weights); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("weights")));
 }
 
 TEST(ModelFileTest, OlderFilesUseTheProtocolsVirtualRuleAndUnknownRulesAreRefused) {
