@@ -9,14 +9,20 @@ if(MPDM_WERROR)
 endif()
 
 # Instruction set for every target (one setting for all: Eigen's alignment must agree between
-# files). x86-64-v3 (AVX2 + FMA) halves VBIN's inference time; it is the default where the build
-# machine runs it, so the binaries run where they are built. -DMPDM_ARCH= (empty) for portable
-# SSE2 builds.
+# files). The widest level the build machine runs, so the binaries run where they are built:
+# x86-64-v4 (AVX-512) makes VBIN's inference 1.7x faster than x86-64-v3 (AVX2 + FMA), which
+# halves it against SSE2 (docs/speed.md). -DMPDM_ARCH=x86-64-v3 for machines without AVX-512,
+# -DMPDM_ARCH= (empty) for portable SSE2 builds.
 if(NOT DEFINED MPDM_ARCH AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   include(CheckCXXSourceRuns)
+  # x86-64-v4's AVX-512 subsets, one by one: clang 14 does not know the level's name.
+  check_cxx_source_runs("int main() { return __builtin_cpu_supports(\"avx512f\") && __builtin_cpu_supports(\"avx512bw\") && __builtin_cpu_supports(\"avx512cd\") && __builtin_cpu_supports(\"avx512dq\") && __builtin_cpu_supports(\"avx512vl\") ? 0 : 1; }"
+                        MPDM_HOST_HAS_X86_64_V4)
   check_cxx_source_runs("int main() { return __builtin_cpu_supports(\"avx2\") && __builtin_cpu_supports(\"fma\") ? 0 : 1; }"
                         MPDM_HOST_HAS_AVX2)
-  if(MPDM_HOST_HAS_AVX2)
+  if(MPDM_HOST_HAS_X86_64_V4)
+    set(MPDM_ARCH "x86-64-v4" CACHE STRING "-march for all targets (empty: compiler default)")
+  elseif(MPDM_HOST_HAS_AVX2)
     set(MPDM_ARCH "x86-64-v3" CACHE STRING "-march for all targets (empty: compiler default)")
   else()
     set(MPDM_ARCH "" CACHE STRING "-march for all targets (empty: compiler default)")
@@ -24,6 +30,13 @@ if(NOT DEFINED MPDM_ARCH AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
 endif()
 if(MPDM_ARCH)
   add_compile_options(-march=${MPDM_ARCH})
+endif()
+# GCC 12's own AVX-512 intrinsics (_mm256_undefined_pd inside _mm512_extractf64x4_pd, which
+# Eigen's reductions call) trip -Wuninitialized in every file that uses Eigen: GCC bug 105593,
+# fixed in GCC 13. Only there are the two warnings off; clang and other levels keep them.
+if(MPDM_ARCH STREQUAL "x86-64-v4" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU"
+   AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  target_compile_options(mpdm_warnings INTERFACE -Wno-uninitialized -Wno-maybe-uninitialized)
 endif()
 
 if(MPDM_SANITIZE)

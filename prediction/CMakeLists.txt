@@ -18,6 +18,10 @@ mpdm_add_library(prediction
     src/scene_batch.cc
     src/behavior_predictor.cc
   DEPS mpdm::common Eigen3::Eigen nlohmann_json::nlohmann_json)
+# The networks are Eigen expression templates: at -O3 GCC vectorises and inlines the gate loops
+# and the products' packing that -O2 (RelWithDebInfo, the default build) leaves scalar or out of
+# line, and the forward pass gets 1.3-1.5x faster (docs/speed.md). Debug builds keep their -O0.
+target_compile_options(mpdm_prediction PRIVATE $<$<CONFIG:RelWithDebInfo>:-O3>)
 
 mpdm_add_test(prediction_nn_test
   SOURCES src/nn_test.cc src/models_test.cc src/safetensors_test.cc
@@ -45,3 +49,4 @@ mpdm_add_benchmark(training_benchmark SOURCES src/training_benchmark.cc DEPS mpd
 
 # Dataset build of a generated 15-minute recording (needs the traffic generator).
 mpdm_add_benchmark(dataset_benchmark SOURCES src/dataset_benchmark.cc DEPS mpdm::prediction mpdm::traffic)
+
