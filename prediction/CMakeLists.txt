@@ -50,3 +50,30 @@ mpdm_add_benchmark(training_benchmark SOURCES src/training_benchmark.cc DEPS mpd
 # Dataset build of a generated 15-minute recording (needs the traffic generator).
 mpdm_add_benchmark(dataset_benchmark SOURCES src/dataset_benchmark.cc DEPS mpdm::prediction mpdm::traffic)
 
+# The libtorch peer (src/torch_peer/): VBIN and VLSTM in libtorch with the bundled weights, its
+# equivalence test and the side-by-side speed benchmark. Only when Debian's libtorch-dev is
+# installed (-DMPDM_TORCH_PEER=OFF to skip it even then); nothing else links libtorch.
+option(MPDM_TORCH_PEER "Build the libtorch peer benchmark and test when libtorch is found" ON)
+if(MPDM_TORCH_PEER)
+  find_package(Torch QUIET CONFIG)
+endif()
+if(MPDM_TORCH_PEER AND Torch_FOUND)
+  message(STATUS "libtorch ${Torch_VERSION}: building the libtorch peer benchmark and test")
+  add_library(mpdm_torch_peer STATIC src/torch_peer/torch_behavior_net.cc)
+  target_include_directories(mpdm_torch_peer PUBLIC src src/torch_peer)
+  target_link_libraries(mpdm_torch_peer PUBLIC mpdm::prediction torch PRIVATE mpdm_warnings)
+  mpdm_add_test(prediction_torch_peer_test
+    SOURCES src/torch_peer/torch_behavior_net_test.cc DEPS mpdm_torch_peer)
+  target_compile_definitions(prediction_torch_peer_test PRIVATE MPDM_MODELS_DIR="${MPDM_MODELS_DIR}")
+  mpdm_add_benchmark(torch_peer_benchmark
+    SOURCES src/torch_peer/torch_peer_benchmark.cc DEPS mpdm_torch_peer)
+  if(TARGET torch_peer_benchmark)
+    target_compile_definitions(torch_peer_benchmark PRIVATE MPDM_MODELS_DIR="${MPDM_MODELS_DIR}")
+  endif()
+else()
+  message(STATUS "libtorch-dev not found: the libtorch peer benchmark and test are skipped")
+  # Listed, and reported as skipped, so that a run without libtorch says what it left out.
+  add_test(NAME prediction_torch_peer_test
+           COMMAND ${CMAKE_COMMAND} -E echo "SKIPPED: libtorch-dev is not installed")
+  set_tests_properties(prediction_torch_peer_test PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED")
+endif()
