@@ -1,4 +1,5 @@
-# common: geometry, lanes, NGSIM and highD recordings and where shipped data files are found.
+# common: geometry, lanes, NGSIM and highD recordings, where shipped data files are found, and
+# the worker pool the planner and training share.
 # Depends on Eigen, and on zlib for gzip-compressed recordings.
 mpdm_add_library(common
   SOURCES
@@ -15,8 +16,9 @@ mpdm_add_library(common
     src/text_input.cc
     src/data_files.cc
     src/statistics.cc
+    src/worker_pool.cc
   DEPS Eigen3::Eigen
-  PRIVATE_DEPS ZLIB::ZLIB)
+  PRIVATE_DEPS ZLIB::ZLIB Threads::Threads)
 
 mpdm_add_test(common_geometry_test
   SOURCES src/piecewise_linear_test.cc src/polyline_test.cc src/road_test.cc
@@ -24,6 +26,7 @@ mpdm_add_test(common_geometry_test
   DEPS mpdm::common)
 mpdm_add_test(common_ngsim_test SOURCES src/ngsim_parser_test.cc DEPS mpdm::common)
 mpdm_add_test(common_data_files_test SOURCES src/data_files_test.cc DEPS mpdm::common)
+mpdm_add_test(common_worker_pool_test SOURCES src/worker_pool_test.cc DEPS mpdm::common)
 mpdm_add_test(common_recording_test
   SOURCES src/smoothing_test.cc src/recording_test.cc
   DEPS mpdm::common)

@@ -1,13 +1,12 @@
 # planner: MPDM seeded by behaviour prediction (the decision layer an AV stack links).
 mpdm_add_library(planner
-  SOURCES src/config.cc src/reward.cc src/scenario_sampler.cc src/worker_pool.cc src/planner.cc
+  SOURCES src/config.cc src/reward.cc src/scenario_sampler.cc src/planner.cc
           src/tracker.cc src/ego_loop.cc
-  DEPS mpdm::policies mpdm::prediction nlohmann_json::nlohmann_json
-  PRIVATE_DEPS Threads::Threads)
+  DEPS mpdm::policies mpdm::prediction nlohmann_json::nlohmann_json)
 
 mpdm_add_test(planner_test
   SOURCES src/config_test.cc src/reward_test.cc src/scenario_sampler_test.cc
-          src/worker_pool_test.cc src/planner_test.cc src/tracker_test.cc
+          src/planner_test.cc src/tracker_test.cc
           src/ego_loop_test.cc
   DEPS mpdm::planner)
 target_include_directories(planner_test PRIVATE src)

@@ -10,11 +10,11 @@
 
 #include "mpdm/common/error.h"
 #include "mpdm/common/units.h"
+#include "mpdm/common/worker_pool.h"
 #include "mpdm/forward_sim/simulator.h"
 #include "mpdm/planner/reward.h"
 #include "mpdm/planner/scenario_sampler.h"
 #include "mpdm/prediction/batch.h"
-#include "worker_pool.h"
 
 namespace mpdm {
 namespace {
@@ -218,7 +218,7 @@ bool Deadline::Expired() const { return std::chrono::steady_clock::now() >= t_; 
 struct MpdmPlanner::Impl {
   explicit Impl(int threads) : pool(threads) {}
   const Road* road = nullptr;
-  internal::WorkerPool pool;
+  WorkerPool pool;
 };
 
 MpdmPlanner::MpdmPlanner(PlannerConfig config, std::unique_ptr<BehaviorPredictor> predictor)

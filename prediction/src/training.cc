@@ -9,11 +9,11 @@
 #include <numeric>
 #include <random>
 #include <set>
-#include <thread>
 
 #include <nlohmann/json.hpp>
 
 #include "mpdm/common/error.h"
+#include "mpdm/common/worker_pool.h"
 #include "mpdm/prediction/safetensors.h"
 
 namespace mpdm {
@@ -161,8 +161,13 @@ TrainingStep::TrainingStep(BehaviorNet<float>& net, const nn::AdamOptions& adam,
     : net_(net), adam_(net.parameters(), adam), threads_(threads), clip_norm_(clip_norm) {
   MPDM_CHECK_ARGUMENT(threads == 1 || threads == 2, "threads", "must be 1 or 2");
   MPDM_CHECK_ARGUMENT(clip_norm > 0, "clip_norm", "must be positive");
-  if (threads == 2) replica_ = net.Clone();
+  if (threads == 2) {
+    replica_ = net.Clone();
+    pool_ = std::make_unique<WorkerPool>(2);
+  }
 }
+
+TrainingStep::~TrainingStep() = default;
 
 double TrainingStep::Run(const BehaviorBatch& batch, std::span<const float> weights) {
   const int n = batch.num_targets();
@@ -194,9 +199,9 @@ double TrainingStep::Run(const BehaviorBatch& batch, std::span<const float> weig
   net_.parameters().ZeroGrad();
   if (replica_) {
     replica_->parameters().ZeroGrad();
-    std::thread other(run, 1);
-    run(0);
-    other.join();
+    // Each half has its own net and buffers, so either thread may take either half.
+    pool_->Run(
+        2, [](std::size_t) { return true; }, [&](std::size_t r) { run(static_cast<int>(r)); });
     net_.parameters().AddGradientsFrom(replica_->parameters());
   } else {
     run(0);

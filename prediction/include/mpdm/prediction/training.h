@@ -91,15 +91,21 @@ struct TrainResult {
   long train_samples = 0;
 };
 
+class WorkerPool;
+
 // One optimisation step of TrainBehaviorModel, exposed so that benchmarks time exactly what
 // training runs: the batch's weighted softmax NLL and its gradient (with 2 threads, a replica of
-// the net takes the second half of the batch on a second thread and the gradients are summed),
+// the net takes the second half of the batch on a second thread, kept for the step's lifetime,
+// and the gradients are summed),
 // clipped to a global norm, then one Adam step (skipped when the gradient is not finite). The
 // net must outlive the step and stay in training mode.
 class TrainingStep {
  public:
   // Preconditions (std::invalid_argument): threads 1 or 2, clip_norm > 0.
   TrainingStep(BehaviorNet<float>& net, const nn::AdamOptions& adam, int threads, double clip_norm);
+  ~TrainingStep();
+  TrainingStep(const TrainingStep&) = delete;
+  TrainingStep& operator=(const TrainingStep&) = delete;
   // Loss of the batch (mean weighted NLL). weights: one per target, or empty for all 1.
   // Precondition: at least `threads` targets (std::invalid_argument).
   double Run(const BehaviorBatch& batch, std::span<const float> weights = {});
@@ -111,6 +117,7 @@ class TrainingStep {
   int threads_;
   double clip_norm_;
   std::unique_ptr<BehaviorNet<float>> replica_;  // threads == 2
+  std::unique_ptr<WorkerPool> pool_;             // threads == 2
   std::vector<float> ones_;
   BehaviorBatch parts_[2];
   nn::Matrix<float> logits_[2], dlogits_[2];

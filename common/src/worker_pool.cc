@@ -1,8 +1,8 @@
-#include "worker_pool.h"
+#include "mpdm/common/worker_pool.h"
 
 #include <algorithm>
 
-namespace mpdm::internal {
+namespace mpdm {
 
 WorkerPool::WorkerPool(int threads) {
   for (int i = 1; i < threads; ++i) threads_.emplace_back([this] { Work(); });
@@ -79,4 +79,4 @@ std::size_t WorkerPool::Run(std::size_t n, const std::function<bool(std::size_t)
   return std::min(claimed_.load(), n);
 }
 
-}  // namespace mpdm::internal
+}  // namespace mpdm

@@ -1,4 +1,4 @@
-#include "worker_pool.h"
+#include "mpdm/common/worker_pool.h"
 
 #include <atomic>
 #include <stdexcept>
@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-namespace mpdm::internal {
+namespace mpdm {
 namespace {
 
 TEST(WorkerPoolTest, RunsEveryIndexOnceOnEachOfManyLoops) {
@@ -54,4 +54,4 @@ TEST(WorkerPoolTest, OneThreadRunsInline) {
 }
 
 }  // namespace
-}  // namespace mpdm::internal
+}  // namespace mpdm

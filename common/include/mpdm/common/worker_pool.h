@@ -1,7 +1,8 @@
 #pragma once
 // A fixed set of worker threads that run one indexed loop at a time (the calling thread joins
-// in). Kept alive across planning cycles: starting threads every 100 ms would cost more than a
-// small scene's rollouts.
+// in). Kept alive across calls: the planner runs its rollouts on one every cycle, and training
+// its replicas every step, where starting threads each time would cost more than small scenes'
+// rollouts or short steps.
 
 #include <atomic>
 #include <condition_variable>
@@ -11,7 +12,7 @@
 #include <thread>
 #include <vector>
 
-namespace mpdm::internal {
+namespace mpdm {
 
 class WorkerPool {
  public:
@@ -48,4 +49,4 @@ class WorkerPool {
   std::exception_ptr error_;
 };
 
-}  // namespace mpdm::internal
+}  // namespace mpdm
