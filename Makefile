@@ -36,10 +36,11 @@ bench: build
 	./scripts/bench.sh $(BUILD)
 
 # Unit tests under AddressSanitizer + UndefinedBehaviorSanitizer (integration tests too: they skip
-# themselves when the data directory is absent).
+# themselves when the data directory is absent). Without the libtorch peer, whose library is not
+# instrumented.
 asan-test: setup
 	cmake -S . -B $(BUILD)-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DMPDM_SANITIZE=ON \
-	  -DMPDM_BUILD_BENCHMARKS=OFF $(CMAKE_FLAGS)
+	  -DMPDM_BUILD_BENCHMARKS=OFF -DMPDM_TORCH_PEER=OFF $(CMAKE_FLAGS)
 	cmake --build $(BUILD)-asan -j $(JOBS)
 	cd $(BUILD)-asan && LSAN_OPTIONS=suppressions=$(CURDIR)/scripts/lsan.supp \
 	  ctest --output-on-failure -j $(JOBS) -LE slow
@@ -48,7 +49,7 @@ asan-test: setup
 FUZZ_SECONDS ?= 60
 fuzz: setup
 	CC=clang CXX=clang++ cmake -S . -B $(BUILD)-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-	  -DMPDM_BUILD_FUZZERS=ON -DMPDM_BUILD_BENCHMARKS=OFF
+	  -DMPDM_BUILD_FUZZERS=ON -DMPDM_BUILD_BENCHMARKS=OFF -DMPDM_TORCH_PEER=OFF
 	cmake --build $(BUILD)-fuzz --target ngsim_parser_fuzzer -j $(JOBS)
 	./scripts/fuzz.sh $(BUILD)-fuzz $(FUZZ_SECONDS)
 
