@@ -20,8 +20,12 @@ mpdm_add_library(prediction
   DEPS mpdm::common Eigen3::Eigen nlohmann_json::nlohmann_json)
 # The networks are Eigen expression templates: at -O3 GCC vectorises and inlines the gate loops
 # and the products' packing that -O2 (RelWithDebInfo, the default build) leaves scalar or out of
-# line, and the forward pass gets 1.3-1.5x faster (docs/speed.md). Debug builds keep their -O0.
-target_compile_options(mpdm_prediction PRIVATE $<$<CONFIG:RelWithDebInfo>:-O3>)
+# line, and the forward pass gets 10-20 % faster (docs/speed.md). Only the network files: at -O3
+# GCC 12 raises false -Wrestrict errors on string concatenation elsewhere (GCC bug 105651).
+# Debug builds keep their -O0.
+set_source_files_properties(src/nn.cc src/vbin.cc src/vlstm.cc src/slstm.cc src/clstm.cc
+                            src/simp.cc
+                            PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:RelWithDebInfo>:-O3>")
 
 mpdm_add_test(prediction_nn_test
   SOURCES src/nn_test.cc src/models_test.cc src/safetensors_test.cc
