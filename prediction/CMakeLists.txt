@@ -75,9 +75,14 @@ if(MPDM_TORCH_PEER AND Torch_FOUND)
     target_compile_definitions(torch_peer_benchmark PRIVATE MPDM_MODELS_DIR="${MPDM_MODELS_DIR}")
   endif()
 else()
-  message(STATUS "libtorch-dev not found: the libtorch peer benchmark and test are skipped")
-  # Listed, and reported as skipped, so that a run without libtorch says what it left out.
+  if(MPDM_TORCH_PEER)
+    set(why "libtorch-dev is not installed")
+  else()
+    set(why "MPDM_TORCH_PEER is OFF")
+  endif()
+  message(STATUS "${why}: the libtorch peer benchmark and test are skipped")
+  # Listed, and reported as skipped, so that a run without the peer says what it left out.
   add_test(NAME prediction_torch_peer_test
-           COMMAND ${CMAKE_COMMAND} -E echo "SKIPPED: libtorch-dev is not installed")
+           COMMAND ${CMAKE_COMMAND} -E echo "SKIPPED: ${why}")
   set_tests_properties(prediction_torch_peer_test PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED")
 endif()
