@@ -18,6 +18,7 @@
 #include "mpdm/common/error.h"
 #include "mpdm/common/recording.h"
 #include "mpdm/dds/planner_node.h"
+#include "mpdm/dds/security.h"
 #include "mpdm/dds/sources.h"
 #include "mpdm/dds/topics.h"
 #include "mpdm/planner/planner.h"
@@ -115,6 +116,11 @@ dds::NodeOptions NodeOptionsFromArgs(const ParsedArgs& args) {
   o.log = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };
   const std::string uri = dds::UseLoopbackConfigUnlessSet();
   std::fprintf(stderr, "dds: domain %d, CYCLONEDDS_URI=%s\n", o.domain, uri.c_str());
+  if (args.Has("--security")) {
+    o.security_dir = args.Get("--security");
+    dds::SecurityFilesIn(o.security_dir);  // the missing files named before any DDS work
+    std::fprintf(stderr, "dds: DDS Security with the identity in %s\n", o.security_dir.c_str());
+  }
   return o;
 }
 
@@ -131,6 +137,12 @@ void AddNodeOptions(std::vector<OptionSpec>& options) {
                      .value_name = "S",
                      .help = "seconds between status lines on stderr (0: none)",
                      .default_value = "1"});
+  options.push_back({.name = "--security",
+                     .value_name = "DIR",
+                     .help = "DDS Security with this node's identity directory (identity_ca.pem, "
+                             "cert.pem, key.pem, permissions_ca.pem, governance.p7s, "
+                             "permissions.p7s; scripts/dds_security.sh)",
+                     .default_value = "plain DDS"});
 }
 
 int RunPlanner(const ParsedArgs& args) {
@@ -164,6 +176,7 @@ int RunPlanner(const ParsedArgs& args) {
                                 {"planning_errors", s.planning_errors},
                                 {"ego_samples", s.ego_samples},
                                 {"vehicle_samples", s.vehicle_samples},
+                                {"vehicles", s.vehicles},
                                 {"dropped", s.drops.total()},
                                 {"dropped_by_reason", s.drops.Summary()},
                                 {"max_cycle_s", s.max_cycle_s}}

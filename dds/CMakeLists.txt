@@ -9,8 +9,22 @@ endif()
 find_package(CycloneDDS REQUIRED)
 
 mpdm_add_library(dds
-  SOURCES src/entities.cc src/topics.cc src/convert.cc src/node_base.cc src/planner_node.cc
+  SOURCES src/entities.cc src/topics.cc src/convert.cc src/security.cc src/node_base.cc
+          src/planner_node.cc
   DEPS mpdm::msgs mpdm::planner CycloneDDS::ddsc)
+# DDS Security's plugins, loaded by Cyclone with dlopen: Debian keeps them in libddsc0debian's
+# private folder, which dlopen does not search, so the full path goes into the participant's QoS
+# (security.h). Not found: secure mode says so when asked for.
+find_path(MPDM_DDS_SECURITY_PLUGIN_DIR libdds_security_auth.so
+  PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/libddsc0debian
+  PATH_SUFFIXES libddsc0debian
+  DOC "directory of Cyclone DDS's security plugins (libdds_security_auth.so)")
+if(NOT MPDM_DDS_SECURITY_PLUGIN_DIR)
+  message(STATUS "dds/: Cyclone DDS security plugins not found: secure mode unavailable")
+  set(MPDM_DDS_SECURITY_PLUGIN_DIR "")
+endif()
+set_property(SOURCE src/security.cc APPEND PROPERTY COMPILE_DEFINITIONS
+  MPDM_DDS_SECURITY_PLUGIN_DIR="${MPDM_DDS_SECURITY_PLUGIN_DIR}")
 # The sources: a recording replayed, generated traffic in closed loop, and the roads they name.
 mpdm_add_library(dds_sources
   SOURCES src/replay_node.cc src/sim_node.cc
@@ -35,6 +49,22 @@ mpdm_add_test(dds_node_test
   RESOURCE_LOCK dds_domains)
 add_dependencies(dds_node_test mpdm)
 target_compile_definitions(dds_node_test PRIVATE MPDM_BINARY="$<TARGET_FILE:mpdm>")
+
+# DDS Security with real processes: a secured planner, this test as its source, and intruders
+# (security_probe, a test tool) that try to inject states and read decisions.
+add_executable(security_probe src/security_probe.cc)
+target_link_libraries(security_probe PRIVATE mpdm::dds_sources nlohmann_json::nlohmann_json
+                                             mpdm_warnings)
+mpdm_add_test(dds_secure_process_test
+  SOURCES src/secure_process_test.cc
+  DEPS mpdm::dds mpdm::traffic
+  LABELS dds
+  RESOURCE_LOCK dds_domains)
+add_dependencies(dds_secure_process_test mpdm security_probe)
+target_compile_definitions(dds_secure_process_test PRIVATE
+  MPDM_BINARY="$<TARGET_FILE:mpdm>" SECURITY_PROBE="$<TARGET_FILE:security_probe>"
+  MPDM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  MPDM_DDS_SECURITY_PLUGIN_DIR="${MPDM_DDS_SECURITY_PLUGIN_DIR}")
 
 # End-to-end latency across processes (a `mpdm node planner` child); docs/dds.md has the figures.
 mpdm_add_benchmark(dds_latency_benchmark SOURCES src/latency_benchmark.cc DEPS mpdm::dds_sources)

@@ -16,6 +16,7 @@ PACKAGES=(
   libgif-dev                        # animations (GIF)
   zlib1g-dev                        # gzip-compressed recordings (highD)
   parallel                          # GNU parallel: sharded closed-loop campaigns
+  openssl                           # DDS Security: the demo PKI (scripts/dds_security.sh)
 )
 
 missing=()

@@ -69,14 +69,23 @@ Qos& Qos::Deadline(double period_s) {
   return *this;
 }
 
+Qos& Qos::Property(const std::string& name, const std::string& value) {
+  CheckArgument(!name.empty(), "QoS property", "name must not be empty");
+  dds_qset_prop(qos_, name.c_str(), value.c_str());
+  return *this;
+}
+
 Participant::Participant(dds_domainid_t domain, const std::string& config_xml)
+    : Participant(domain, Qos(), config_xml) {}
+
+Participant::Participant(dds_domainid_t domain, const Qos& qos, const std::string& config_xml)
     : domain_id_(domain) {
   const std::string id = std::to_string(domain);
   if (!config_xml.empty()) {
     domain_ = Entity(
         Check(dds_create_domain(domain, config_xml.c_str()), "dds_create_domain(" + id + ")"));
   }
-  participant_ = Entity(Check(dds_create_participant(domain, nullptr, nullptr),
+  participant_ = Entity(Check(dds_create_participant(domain, qos.get(), nullptr),
                               "dds_create_participant(domain " + id + ")"));
 }
 

@@ -8,9 +8,13 @@
 //   planner's own cycle time (PlannerDecision.planning_time); frames and decisions (a frame
 //   without a decision: the planner was still busy with the previous one).
 // The transport floor beside it: ddsperf ping / pong (docs/dds.md).
+//
+// MPDM_DDS_SECURITY=DIR (a directory of scripts/dds_security.sh) runs both sides with DDS
+// Security: the planner with DIR/planner, this process with DIR/sim.
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <map>
 #include <vector>
@@ -19,6 +23,7 @@
 
 #include "mpdm/common/statistics.h"
 #include "mpdm/dds/entities.h"
+#include "mpdm/dds/security.h"
 #include "mpdm/dds/sources.h"
 #include "mpdm/dds/topics.h"
 #include "test_support.h"
@@ -38,20 +43,21 @@ void BM_EndToEnd(benchmark::State& state, const char* model) {
                            ("mpdm_dds_latency_" + std::to_string(n) + "_" + model + ".log"))
                               .string();
   std::filesystem::remove(log);
-  testing::Child planner(MPDM_BINARY,
-                         {"node", "planner", "--model", model, "--road", "sim:us101-free",
-                          "--domain", std::to_string(domain), "--log-interval", "0"},
-                         log);
+  const char* security = std::getenv("MPDM_DDS_SECURITY");
+  const std::string secure_dir = security != nullptr ? security : "";
+  std::vector<std::string> args = {"node",           "planner",
+                                   "--model",        model,
+                                   "--road",         "sim:us101-free",
+                                   "--domain",       std::to_string(domain),
+                                   "--log-interval", "0"};
+  if (!secure_dir.empty()) args.insert(args.end(), {"--security", secure_dir + "/planner"});
+  testing::Child planner(MPDM_BINARY, args, log);
   const Road road = SimRoad("us101-free");
-  const Participant p(domain);
-  const Topic<mpdm_msgs_EgoState> ego_topic(p, kEgoStateTopic);
-  const Topic<mpdm_msgs_TrackedVehicleState> vehicle_topic(p, kTrackedVehiclesTopic);
-  const Topic<mpdm_msgs_PlannerDecision> decision_topic(p, kPlannerDecisionTopic);
-  const Writer<mpdm_msgs_EgoState> ego_writer(p, ego_topic, StateQos());
-  const Writer<mpdm_msgs_TrackedVehicleState> vehicle_writer(p, vehicle_topic, StateQos());
-  const Reader<mpdm_msgs_PlannerDecision> reader(p, decision_topic, OutputQos(kNoDeadline));
-  const WaitSet ws(p);
-  ws.Attach(reader.handle(), 1);
+  const Participant p =
+      secure_dir.empty()
+          ? Participant(domain)
+          : Participant(domain, SecureParticipantQos(SecurityFilesIn(secure_dir + "/sim")));
+  const testing::SourceEndpoints source(p);
 
   // Vehicles around the ego (lane 3 of 5, s = 400 m), n / 5 per lane about 300 m / (n / 5) apart.
   const int per_lane = std::max(1, n / 5);
@@ -69,14 +75,14 @@ void BM_EndToEnd(benchmark::State& state, const char* model) {
         const int lane = 1 + i % 5;
         double s = 400.0 + spacing * (i / 5 - per_lane / 2) + (lane % 2) * 0.5 * spacing;
         if (lane == 3 && std::abs(s - 400.0) < 12.0) s += 15.0;
-        vehicle_writer.Write(ToTrackedMsg(testing::OnLane(road, 10 + i, lane, s, 25.0, t)));
+        source.vehicle_writer.Write(ToTrackedMsg(testing::OnLane(road, 10 + i, lane, s, 25.0, t)));
       }
-      ego_writer.Write(ToEgoMsg(testing::OnLane(road, 1, 3, 400.0, 25.0, t)));
+      source.ego_writer.Write(ToEgoMsg(testing::OnLane(road, 1, 3, 400.0, 25.0, t)));
       if (k >= kWarmupFrames) sent[t] = t0;
       next += 0.1;
       while (NowS() < next) {
-        ws.Wait(std::max(0.0, next - NowS()));
-        const auto samples = reader.Take();
+        source.waitset.Wait(std::max(0.0, next - NowS()));
+        const auto samples = source.decisions.Take();
         const double now = NowS();
         for (std::size_t i = 0; i < samples.size(); ++i) {
           if (!samples.valid(i)) continue;

@@ -4,10 +4,10 @@
 #include <limits>
 #include <mutex>
 
+#include "mpdm/closed_loop/closed_loop.h"
 #include "mpdm/common/error.h"
 #include "mpdm/common/units.h"
 #include "mpdm/dds/sources.h"
-#include "mpdm/closed_loop/closed_loop.h"
 #include "mpdm/forward_sim/simulator.h"
 #include "mpdm/planner/ego_loop.h"
 #include "mpdm/traffic/scenario.h"

@@ -18,6 +18,8 @@
 
 #include "mpdm/common/road.h"
 #include "mpdm/dds/convert.h"
+#include "mpdm/dds/entities.h"
+#include "mpdm/dds/topics.h"
 
 extern char** environ;
 
@@ -68,6 +70,11 @@ class Child {
   int Terminate(double timeout_s = 5.0) {
     if (pid_ <= 0) return -1;
     kill(pid_, SIGTERM);
+    return Wait(timeout_s);
+  }
+  // The exit code once it exits, at most timeout_s from now (then SIGKILL and -1).
+  int Wait(double timeout_s) {
+    if (pid_ <= 0) return -1;
     const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
     while (std::chrono::steady_clock::now() < end) {
       int status = 0;
@@ -90,6 +97,28 @@ class Child {
  private:
   std::string log_;
   pid_t pid_ = -1;
+};
+
+// What a source needs on its participant: writers of the state topics and a reader of the
+// decisions, attached to a wait set (token 1).
+struct SourceEndpoints {
+  explicit SourceEndpoints(const Participant& p)
+      : ego_topic(p, kEgoStateTopic),
+        vehicle_topic(p, kTrackedVehiclesTopic),
+        decision_topic(p, kPlannerDecisionTopic),
+        ego_writer(p, ego_topic, StateQos()),
+        vehicle_writer(p, vehicle_topic, StateQos()),
+        decisions(p, decision_topic, OutputQos(kNoDeadline)),
+        waitset(p) {
+    waitset.Attach(decisions.handle(), 1);
+  }
+  Topic<mpdm_msgs_EgoState> ego_topic;
+  Topic<mpdm_msgs_TrackedVehicleState> vehicle_topic;
+  Topic<mpdm_msgs_PlannerDecision> decision_topic;
+  Writer<mpdm_msgs_EgoState> ego_writer;
+  Writer<mpdm_msgs_TrackedVehicleState> vehicle_writer;
+  Reader<mpdm_msgs_PlannerDecision> decisions;
+  WaitSet waitset;
 };
 
 // A vehicle on a lane centre at road position s0 + speed * t, heading along the road.

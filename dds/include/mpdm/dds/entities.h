@@ -79,6 +79,9 @@ class Qos {
   // A writer offers (a reader requests) a new sample per instance at least every period_s;
   // otherwise the offered (requested) deadline-missed status fires. Precondition: period_s > 0.
   Qos& Deadline(double period_s);
+  // A name-value property (participant QoS; the dds.sec.* names configure DDS Security,
+  // security.h). Precondition: name not empty.
+  Qos& Property(const std::string& name, const std::string& value);
 
   const dds_qos_t* get() const { return qos_; }
 
@@ -90,10 +93,11 @@ class Qos {
 // configuration (XML text or a file:// URI list, as CYCLONEDDS_URI takes), else from the
 // environment (CYCLONEDDS_URI) or Cyclone's defaults. Throws DdsError when the domain cannot be
 // created (e.g. a bad configuration or a domain of this id created with another configuration in
-// this process).
+// this process) or the participant refused (with `qos`: e.g. security files Cyclone rejects).
 class Participant {
  public:
   explicit Participant(dds_domainid_t domain, const std::string& config_xml = "");
+  Participant(dds_domainid_t domain, const Qos& qos, const std::string& config_xml = "");
   dds_entity_t handle() const { return participant_.handle(); }
   dds_domainid_t domain() const { return domain_id_; }
 
