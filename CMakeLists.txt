@@ -51,6 +51,12 @@ foreach(module common msgs viz forward_sim policies traffic calibration predicti
   endif()
 endforeach()
 add_subdirectory(cli)
+# Every libFuzzer target (mpdm_add_fuzzer): `cmake --build B --target fuzzers`, run by
+# scripts/fuzz.sh.
+get_property(mpdm_fuzzers GLOBAL PROPERTY MPDM_FUZZERS)
+if(mpdm_fuzzers)
+  add_custom_target(fuzzers DEPENDS ${mpdm_fuzzers})
+endif()
 add_subdirectory(tests)
 # The planner service deploys without the simulator: nothing of traffic/ or closed_loop/ in it.
 mpdm_forbid_links(mpdm_dds mpdm_traffic mpdm_calibration mpdm_closed_loop)

@@ -45,12 +45,12 @@ asan-test: setup
 	cd $(BUILD)-asan && LSAN_OPTIONS=suppressions=$(CURDIR)/scripts/lsan.supp \
 	  ctest --output-on-failure -j $(JOBS) -LE slow
 
-# Bounded libFuzzer run of the NGSIM and highD readers (FUZZ_SECONDS, default 60).
-FUZZ_SECONDS ?= 60
+# Bounded libFuzzer runs of every fuzz target (scripts/fuzz.sh; FUZZ_SECONDS per target, default 30).
+FUZZ_SECONDS ?= 30
 fuzz: setup
 	CC=clang CXX=clang++ cmake -S . -B $(BUILD)-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 	  -DMPDM_BUILD_FUZZERS=ON -DMPDM_BUILD_BENCHMARKS=OFF -DMPDM_TORCH_PEER=OFF
-	cmake --build $(BUILD)-fuzz --target ngsim_parser_fuzzer -j $(JOBS)
+	cmake --build $(BUILD)-fuzz --target fuzzers -j $(JOBS)
 	./scripts/fuzz.sh $(BUILD)-fuzz $(FUZZ_SECONDS)
 
 format:

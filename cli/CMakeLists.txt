@@ -27,7 +27,15 @@ foreach(group IN ITEMS "planner:plan_command.cc" "closed_loop:closed_loop_comman
 endforeach()
 if(TARGET mpdm_planner)
   # The planning scenes of `mpdm plan` (files and recording frames in, decisions out as JSON).
-  target_sources(mpdm PRIVATE scene_io.cc)
+  add_library(mpdm_scene_io STATIC scene_io.cc)
+  target_link_libraries(mpdm_scene_io PUBLIC mpdm::planner nlohmann_json::nlohmann_json
+                                      PRIVATE mpdm_warnings)
+  target_link_libraries(mpdm PRIVATE mpdm_scene_io)
+  # Hostile scene files of `mpdm plan` (scripts/fuzz.sh).
+  if(MPDM_BUILD_FUZZERS)
+    target_compile_options(mpdm_scene_io PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+  endif()
+  mpdm_add_fuzzer(scene_json_fuzzer SOURCES scene_fuzzer.cc DEPS mpdm_scene_io)
 endif()
 if(TARGET mpdm_closed_loop AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/demo_command.cc)
   # The drawing of the demos (frames, timeline, summary), a library so that it is unit-tested.

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <set>
+#include <sstream>
 
 #include <nlohmann/json.hpp>
 
@@ -91,9 +92,15 @@ PlanningInput PlanningInputFromRecording(const Recording& recording, std::int32_
 PlanningScene LoadPlanningScene(const std::string& path) {
   std::ifstream file(path);
   if (!file) throw FileError(path, 0, "cannot open the scene file");
+  std::stringstream text;
+  text << file.rdbuf();
+  return ParsePlanningScene(text.str(), path);
+}
+
+PlanningScene ParsePlanningScene(std::string_view text, const std::string& path) {
   nlohmann::json j;
   try {
-    file >> j;
+    j = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
     throw FileError(path, 0, std::string("not valid JSON: ") + e.what());
   }

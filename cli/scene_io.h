@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <string_view>
 
 #include <nlohmann/json_fwd.hpp>
 
@@ -40,6 +41,8 @@ PlanningInput PlanningInputFromRecording(const Recording& recording, std::int32_
 
 // Throws FileError naming the scene file on malformed content.
 PlanningScene LoadPlanningScene(const std::string& path);
+// The same from the file's text; `path` names it in errors and resolves a relative recording.
+PlanningScene ParsePlanningScene(std::string_view text, const std::string& path);
 
 nlohmann::json ToJson(const Decision& decision);
 

@@ -61,6 +61,10 @@ function(mpdm_add_library name)
   # Installed as the package vbin_mpdm (top-level CMakeLists.txt): the library as mpdm::<name>
   # and its public headers.
   set_target_properties(mpdm_${name} PROPERTIES EXPORT_NAME ${name})
+  if(MPDM_BUILD_FUZZERS)
+    # Coverage feedback and sanitizers inside the library the fuzzers drive, not only in them.
+    target_compile_options(mpdm_${name} PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+  endif()
   install(TARGETS mpdm_${name} EXPORT vbin_mpdmTargets
           ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
           LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
@@ -85,6 +89,21 @@ function(mpdm_add_test name)
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
     PROPERTIES ENVIRONMENT "MPDM_DATA_DIR=${MPDM_DATA_DIR}" LABELS "${ARG_LABELS}" ${lock})
+endfunction()
+
+# mpdm_add_fuzzer(NAME SOURCES... DEPS...)
+#   A libFuzzer target (bin/NAME) with ASan and UBSan, built only with -DMPDM_BUILD_FUZZERS=ON
+#   (clang); scripts/fuzz.sh runs every one of them for a bounded time.
+function(mpdm_add_fuzzer name)
+  if(NOT MPDM_BUILD_FUZZERS)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_compile_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} mpdm_warnings)
+  set_property(GLOBAL APPEND PROPERTY MPDM_FUZZERS ${name})
 endfunction()
 
 # mpdm_add_benchmark(NAME SOURCES... DEPS...)

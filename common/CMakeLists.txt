@@ -35,11 +35,4 @@ mpdm_add_test(common_highd_test SOURCES src/highd_test.cc DEPS mpdm::common ZLIB
 mpdm_add_benchmark(ngsim_benchmark SOURCES src/ngsim_benchmark.cc DEPS mpdm::common)
 mpdm_add_benchmark(highd_benchmark SOURCES src/highd_benchmark.cc DEPS mpdm::common)
 
-if(MPDM_BUILD_FUZZERS)
-  add_executable(ngsim_parser_fuzzer src/ngsim_parser_fuzzer.cc)
-  target_compile_options(ngsim_parser_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_options(ngsim_parser_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_libraries(ngsim_parser_fuzzer PRIVATE mpdm::common)
-  # The library itself is instrumented for coverage too.
-  target_compile_options(mpdm_common PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
-endif()
+mpdm_add_fuzzer(ngsim_parser_fuzzer SOURCES src/ngsim_parser_fuzzer.cc DEPS mpdm::common)

@@ -72,3 +72,6 @@ if(TARGET dds_latency_benchmark)
   add_dependencies(dds_latency_benchmark mpdm)
   target_compile_definitions(dds_latency_benchmark PRIVATE MPDM_BINARY="$<TARGET_FILE:mpdm>")
 endif()
+
+# Hostile input messages through the planner node's path, and decision messages (scripts/fuzz.sh).
+mpdm_add_fuzzer(dds_message_fuzzer SOURCES src/message_fuzzer.cc DEPS mpdm::dds)

@@ -7,7 +7,7 @@ mpdm_add_library(planner
 mpdm_add_test(planner_test
   SOURCES src/config_test.cc src/reward_test.cc src/scenario_sampler_test.cc
           src/planner_test.cc src/tracker_test.cc
-          src/ego_loop_test.cc
+          src/ego_loop_test.cc src/planner_property_test.cc
   DEPS mpdm::planner)
 target_include_directories(planner_test PRIVATE src)
 target_compile_definitions(planner_test PRIVATE
@@ -19,3 +19,7 @@ if(TARGET planner_benchmark)
   target_include_directories(planner_benchmark PRIVATE src)
   target_compile_definitions(planner_benchmark PRIVATE MPDM_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 endif()
+
+# Hostile planner configuration JSON (--config): refused by name or valid, and a valid one
+# round-trips (scripts/fuzz.sh).
+mpdm_add_fuzzer(planner_config_fuzzer SOURCES src/config_fuzzer.cc DEPS mpdm::planner)

@@ -86,3 +86,6 @@ else()
            COMMAND ${CMAKE_COMMAND} -E echo "SKIPPED: ${why}")
   set_tests_properties(prediction_torch_peer_test PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED")
 endif()
+
+# Hostile model files: the safetensors reader and the network built from one (scripts/fuzz.sh).
+mpdm_add_fuzzer(safetensors_fuzzer SOURCES src/safetensors_fuzzer.cc DEPS mpdm::prediction)

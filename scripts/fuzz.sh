@@ -1,10 +1,15 @@
 #!/usr/bin/env bash
-# Bounded libFuzzer run of the recording readers (NGSIM and highD).
+# Bounded libFuzzer runs of every fuzz target, one after the other, SECONDS each:
+#   ngsim_parser_fuzzer    the recording readers (NGSIM, highD)
+#   scene_json_fuzzer      the scene files of `mpdm plan`, planned on
+#   planner_config_fuzzer  the planner configuration JSON
+#   safetensors_fuzzer     model files, and the networks built from them
+#   dds_message_fuzzer     hostile input messages through the planner node's path; decisions
 #   usage: scripts/fuzz.sh BUILD_DIR SECONDS
-# BUILD_DIR is a build configured with -DMPDM_BUILD_FUZZERS=ON (clang). The corpus lives in
-# BUILD_DIR/fuzz-corpus and grows across runs; it is seeded with small valid inputs of each
-# NGSIM form. Exits non-zero when the fuzzer reports a crash, leak or sanitizer error; the
-# reproducer is left in BUILD_DIR/fuzz-artifacts.
+# BUILD_DIR is a build configured with -DMPDM_BUILD_FUZZERS=ON (clang) with the `fuzzers` target
+# built. Each corpus lives in BUILD_DIR/fuzz-corpus/<fuzzer> and grows across runs; it is seeded
+# with small valid inputs and malformed ones near them. Exits non-zero when a fuzzer reports a
+# crash, leak or sanitizer error; the reproducer is left in BUILD_DIR/fuzz-artifacts/<fuzzer>.
 set -euo pipefail
 
 if [ $# -ne 2 ]; then
@@ -13,15 +18,18 @@ if [ $# -ne 2 ]; then
 fi
 build_dir=$1
 seconds=$2
-fuzzer="$build_dir/bin/ngsim_parser_fuzzer"
-if [ ! -x "$fuzzer" ]; then
-  echo "fuzz: $fuzzer not found (configure with -DMPDM_BUILD_FUZZERS=ON and build ngsim_parser_fuzzer)" >&2
-  exit 2
-fi
+fuzzers=(ngsim_parser_fuzzer scene_json_fuzzer planner_config_fuzzer safetensors_fuzzer
+         dds_message_fuzzer)
+for f in "${fuzzers[@]}"; do
+  if [ ! -x "$build_dir/bin/$f" ]; then
+    echo "fuzz: $build_dir/bin/$f not found (configure with -DMPDM_BUILD_FUZZERS=ON and build the fuzzers target)" >&2
+    exit 2
+  fi
+done
+repo=$(cd "$(dirname "$0")/.." && pwd)
 
-corpus="$build_dir/fuzz-corpus"
-artifacts="$build_dir/fuzz-artifacts"
-mkdir -p "$corpus" "$artifacts"
+corpus="$build_dir/fuzz-corpus/ngsim_parser_fuzzer"
+mkdir -p "$corpus"
 
 # Seeds: the original .txt form, a headerless CSV, the portal CSV, a subset CSV with CRLF line
 # ends and a byte order mark, and a few malformed inputs near the valid ones.
@@ -83,17 +91,58 @@ frame,id,x,y,width,height,xVelocity,yVelocity
 0,-1,0,0,4,2
 SEED
 
-log="$build_dir/fuzz.log"
-status=0
-"$fuzzer" -max_total_time="$seconds" -max_len=4096 -artifact_prefix="$artifacts/" \
-  -print_final_stats=1 "$corpus" > "$log" 2>&1 || status=$?
+# Scenes of `mpdm plan` (cli/scene_io.h): a synthetic road with an ego and vehicles, and bad ones.
+corpus="$build_dir/fuzz-corpus/scene_json_fuzzer"
+mkdir -p "$corpus"
+cat > "$corpus/seed_scene" <<'SEED'
+{"road": {"main_lanes": 3, "length": 2000, "lane_width": 3.66, "curvature": 0},
+ "ego": {"id": 0, "length": 4.5, "width": 1.8,
+         "history": [{"x": 0, "y": -5.49, "heading": 0, "speed": 25, "accel": 0, "curvature": 0},
+                     {"x": 2.5, "y": -5.49, "heading": 0, "speed": 25, "accel": 0, "curvature": 0}]},
+ "vehicles": [{"id": 1, "history": [{"x": 30, "y": -5.49, "heading": 0, "speed": 20}]},
+              {"id": 2, "history": [{"x": 10, "y": -1.83, "heading": 0, "speed": 28}]}],
+ "route": {"target_lane": 3, "exit_s": 800}, "desired_speed": 29, "stamp": 0}
+SEED
+cat > "$corpus/seed_scene_bad" <<'SEED'
+{"road": {"main_lanes": -1, "curvature": 1e9}, "ego": {"id": 0, "history": []},
+ "vehicles": [{"id": 0, "history": [{"x": "a"}]}], "route": []}
+SEED
+# Planner configurations: the shipped ones, an empty one, bad ones.
+corpus="$build_dir/fuzz-corpus/planner_config_fuzzer"
+mkdir -p "$corpus"
+cp "$repo"/planner/data/*.json "$corpus/"
+echo '{}' > "$corpus/seed_empty"
+echo '{"horizon": -1, "dt": 0, "weights": {"efficiency": 2}, "rollout_threads": 1e9}' > "$corpus/seed_bad"
+# Model files: the two smallest bundled models (SIMP, VLSTM).
+corpus="$build_dir/fuzz-corpus/safetensors_fuzzer"
+mkdir -p "$corpus"
+cp "$repo/models/simp.safetensors" "$repo/models/vlstm.safetensors" "$corpus/"
+# Message scripts: any bytes are a script; a few to start from.
+corpus="$build_dir/fuzz-corpus/dds_message_fuzzer"
+mkdir -p "$corpus"
+head -c 512 /dev/zero > "$corpus/seed_zeros"
+printf '%s' "$(seq 1 200 | tr -d '\n')" > "$corpus/seed_digits"
 
-execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || true)
-units=$(find "$corpus" -type f | wc -l)
-if [ "$status" -ne 0 ] || grep -qE '^==[0-9]+==ERROR|runtime error:|deadly signal' "$log"; then
-  crash=$(ls -t "$artifacts" 2>/dev/null | head -1)
-  echo "fuzz: FAILED after ${seconds}s (exit $status, ${execs:-?} runs); reproducer: $artifacts/${crash:-?}; log: $log"
-  grep -m 5 -E 'ERROR|runtime error|deadly signal|terminate' "$log" >&2 || true
-  exit 1
-fi
-echo "fuzz: ok, ${execs:-?} runs in ${seconds}s, no crash; corpus $units inputs ($corpus)"
+status=0
+for f in "${fuzzers[@]}"; do
+  max_len=4096
+  [ "$f" = safetensors_fuzzer ] && max_len=65536
+  corpus="$build_dir/fuzz-corpus/$f"
+  artifacts="$build_dir/fuzz-artifacts/$f"
+  log="$build_dir/fuzz-$f.log"
+  mkdir -p "$artifacts"
+  rc=0
+  "$build_dir/bin/$f" -max_total_time="$seconds" -max_len="$max_len" -rss_limit_mb=2048 \
+    -artifact_prefix="$artifacts/" -print_final_stats=1 "$corpus" > "$log" 2>&1 || rc=$?
+  execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || true)
+  units=$(find "$corpus" -type f | wc -l)
+  if [ "$rc" -ne 0 ] || grep -qE '^==[0-9]+==ERROR|runtime error:|deadly signal' "$log"; then
+    crash=$(ls -t "$artifacts" 2>/dev/null | head -1)
+    echo "fuzz: $f FAILED after ${seconds}s (exit $rc, ${execs:-?} runs); reproducer: $artifacts/${crash:-?}; log: $log"
+    grep -m 5 -E 'ERROR|runtime error|deadly signal|terminate|what\(\)' "$log" >&2 || true
+    status=1
+  else
+    echo "fuzz: $f ok, ${execs:-?} runs in ${seconds}s, no crash; corpus $units inputs ($corpus)"
+  fi
+done
+exit $status

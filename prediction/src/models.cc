@@ -18,28 +18,33 @@ namespace {
 constexpr char kKindKey[] = "mpdm.kind";
 constexpr char kConfigKey[] = "mpdm.config";
 
+// A model file's config comes from outside: each size has a ceiling well above any trained
+// model's, so that a hostile or corrupt file is refused before its layers are allocated (a
+// niu_hidden of 2^20 would ask for terabytes).
 struct IntField {
   const char* name;
   int BehaviorNetConfig::*member;
+  int max;
 };
+constexpr int kMaxWidth = 1024;  // layer widths, channels
 constexpr IntField kIntFields[] = {
-    {"frames", &BehaviorNetConfig::frames},
-    {"maneuver_features", &BehaviorNetConfig::maneuver_features},
-    {"connection_features", &BehaviorNetConfig::connection_features},
-    {"neighbors", &BehaviorNetConfig::neighbors},
-    {"encoding", &BehaviorNetConfig::encoding},
-    {"piu", &BehaviorNetConfig::piu},
-    {"niu_hidden", &BehaviorNetConfig::niu_hidden},
-    {"niu_output", &BehaviorNetConfig::niu_output},
-    {"decoder_hidden", &BehaviorNetConfig::decoder_hidden},
-    {"classes", &BehaviorNetConfig::classes},
-    {"embedding", &BehaviorNetConfig::embedding},
-    {"lstm_encoding", &BehaviorNetConfig::lstm_encoding},
-    {"dynamics_embedding", &BehaviorNetConfig::dynamics_embedding},
-    {"social_embedding", &BehaviorNetConfig::social_embedding},
-    {"conv1_channels", &BehaviorNetConfig::conv1_channels},
-    {"conv2_channels", &BehaviorNetConfig::conv2_channels},
-    {"area_hidden", &BehaviorNetConfig::area_hidden},
+    {"frames", &BehaviorNetConfig::frames, 200},
+    {"maneuver_features", &BehaviorNetConfig::maneuver_features, 64},
+    {"connection_features", &BehaviorNetConfig::connection_features, 64},
+    {"neighbors", &BehaviorNetConfig::neighbors, 64},
+    {"encoding", &BehaviorNetConfig::encoding, kMaxWidth},
+    {"piu", &BehaviorNetConfig::piu, kMaxWidth},
+    {"niu_hidden", &BehaviorNetConfig::niu_hidden, kMaxWidth},
+    {"niu_output", &BehaviorNetConfig::niu_output, kMaxWidth},
+    {"decoder_hidden", &BehaviorNetConfig::decoder_hidden, kMaxWidth},
+    {"classes", &BehaviorNetConfig::classes, 64},
+    {"embedding", &BehaviorNetConfig::embedding, kMaxWidth},
+    {"lstm_encoding", &BehaviorNetConfig::lstm_encoding, kMaxWidth},
+    {"dynamics_embedding", &BehaviorNetConfig::dynamics_embedding, kMaxWidth},
+    {"social_embedding", &BehaviorNetConfig::social_embedding, kMaxWidth},
+    {"conv1_channels", &BehaviorNetConfig::conv1_channels, kMaxWidth},
+    {"conv2_channels", &BehaviorNetConfig::conv2_channels, kMaxWidth},
+    {"area_hidden", &BehaviorNetConfig::area_hidden, kMaxWidth},
 };
 constexpr char kReluField[] = "niu_output_relu";
 
@@ -84,7 +89,10 @@ BehaviorNetConfig ConfigFromJson(std::string_view json) {
   }
   CheckArgument(j.is_object(), "config", "not a JSON object");
   BehaviorNetConfig config;
-  for (const auto& [key, value] : j.items()) {
+  for (const auto& item : j.items()) {
+    // Not a structured binding: clang 14 cannot capture one in the lambda below.
+    const std::string& key = item.key();
+    const nlohmann::json& value = item.value();
     if (key == kReluField) {
       CheckArgument(value.is_boolean(), key, "must be true or false");
       config.niu_output_relu = value.get<bool>();
@@ -94,8 +102,8 @@ BehaviorNetConfig ConfigFromJson(std::string_view json) {
                                  [&](const IntField& x) { return key == x.name; });
     CheckArgument(f != std::end(kIntFields), key, "is no config field");
     CheckArgument(value.is_number_integer() && value.get<std::int64_t>() > 0 &&
-                      value.get<std::int64_t>() <= 1 << 20,
-                  key, "must be a positive integer");
+                      value.get<std::int64_t>() <= f->max,
+                  key, "must be a positive integer up to " + std::to_string(f->max));
     config.*f->member = value.get<int>();
   }
   return config;
@@ -244,22 +252,28 @@ void SaveBehaviorNet(const std::string& path, const BehaviorNet<float>& net,
   WriteSafetensors(path, file);
 }
 
-std::unique_ptr<BehaviorNet<float>> LoadBehaviorNet(const std::string& path,
-                                                    std::map<std::string, std::string>* metadata) {
-  const Safetensors file = ReadSafetensors(path);
+std::unique_ptr<BehaviorNet<float>> BehaviorNetFromSafetensors(const Safetensors& file,
+                                                               const std::string& file_name) {
   const auto kind = file.metadata.find(kKindKey);
   const auto config_text = file.metadata.find(kConfigKey);
   if (kind == file.metadata.end() || config_text == file.metadata.end())
-    throw FileError(path, 0,
+    throw FileError(file_name, 0,
                     std::string("metadata lacks '") + kKindKey + "' or '" + kConfigKey +
                         "' (not a behaviour network file?)");
   std::unique_ptr<BehaviorNet<float>> net;
   try {
     net = MakeBehaviorNet<float>(kind->second, ConfigFromJson(config_text->second), 0);
   } catch (const std::invalid_argument& e) {
-    throw FileError(path, 0, std::string("metadata: ") + e.what());
+    throw FileError(file_name, 0, std::string("metadata: ") + e.what());
   }
-  AssignParameters(file, path, "", net->parameters());
+  AssignParameters(file, file_name, "", net->parameters());
+  return net;
+}
+
+std::unique_ptr<BehaviorNet<float>> LoadBehaviorNet(const std::string& path,
+                                                    std::map<std::string, std::string>* metadata) {
+  const Safetensors file = ReadSafetensors(path);
+  std::unique_ptr<BehaviorNet<float>> net = BehaviorNetFromSafetensors(file, path);
   if (metadata != nullptr) *metadata = file.metadata;
   return net;
 }

@@ -567,6 +567,16 @@ TEST(ConfigTest, JsonRoundTrip) {
   EXPECT_EQ(ConfigFromJson(ConfigToJson(c)), c);
   EXPECT_EQ(ConfigFromJson("{}"), BehaviorNetConfig{});
   EXPECT_THROW(ConfigFromJson("{\"piu\": -1}"), std::invalid_argument);
+  // A hostile file's sizes are refused before anything is allocated.
+  EXPECT_EQ(ConfigFromJson("{\"niu_hidden\": 1024}").niu_hidden, 1024);
+  try {
+    ConfigFromJson("{\"niu_hidden\": 1048576}");
+    ADD_FAILURE() << "a layer of 2^20 units was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("niu_hidden"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("up to 1024"));
+  }
+  EXPECT_THROW(ConfigFromJson("{\"neighbors\": 65}"), std::invalid_argument);
   EXPECT_THROW(ConfigFromJson("{\"pui\": 64}"), std::invalid_argument);
   EXPECT_THROW(ConfigFromJson("[1]"), std::invalid_argument);
   EXPECT_THROW(ConfigFromJson("{"), std::invalid_argument);

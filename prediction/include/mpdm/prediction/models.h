@@ -179,6 +179,10 @@ void SaveBehaviorNet(const std::string& path, const BehaviorNet<float>& net,
 // malformed, lacks the mpdm keys, or a tensor is missing, unexpected or of the wrong shape.
 std::unique_ptr<BehaviorNet<float>> LoadBehaviorNet(
     const std::string& path, std::map<std::string, std::string>* metadata = nullptr);
+// The same from a parsed file (ParseSafetensors); `file_name` names it in errors.
+struct Safetensors;
+std::unique_ptr<BehaviorNet<float>> BehaviorNetFromSafetensors(const Safetensors& file,
+                                                               const std::string& file_name);
 
 extern template class BehaviorNet<float>;
 extern template class BehaviorNet<double>;
