@@ -73,5 +73,16 @@ if(TARGET dds_latency_benchmark)
   target_compile_definitions(dds_latency_benchmark PRIVATE MPDM_BINARY="$<TARGET_FILE:mpdm>")
 endif()
 
+# The soak: the planner node for a long time under restarts, bursts of malformed samples, a fast
+# source and a blinking vehicle (scripts/dds_soak.sh; docs/dds.md).
+if(MPDM_BUILD_BENCHMARKS)
+  add_executable(dds_soak src/soak.cc)
+  target_link_libraries(dds_soak PRIVATE mpdm::dds_sources nlohmann_json::nlohmann_json
+                                         mpdm_warnings)
+  set_target_properties(dds_soak PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+  add_dependencies(dds_soak mpdm)
+  target_compile_definitions(dds_soak PRIVATE MPDM_BINARY="$<TARGET_FILE:mpdm>")
+endif()
+
 # Hostile input messages through the planner node's path, and decision messages (scripts/fuzz.sh).
 mpdm_add_fuzzer(dds_message_fuzzer SOURCES src/message_fuzzer.cc DEPS mpdm::dds)

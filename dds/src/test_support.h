@@ -87,6 +87,7 @@ class Child {
     Kill();
     return -1;
   }
+  pid_t pid() const { return pid_; }  // -1 once reaped
   std::string Log() const {
     std::ifstream in(log_);
     std::stringstream s;
