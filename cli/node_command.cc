@@ -177,6 +177,7 @@ int RunPlanner(const ParsedArgs& args) {
                                 {"ego_samples", s.ego_samples},
                                 {"vehicle_samples", s.vehicle_samples},
                                 {"vehicles", s.vehicles},
+                                {"qos_mismatches", s.qos_mismatches},
                                 {"dropped", s.drops.total()},
                                 {"dropped_by_reason", s.drops.Summary()},
                                 {"max_cycle_s", s.max_cycle_s}}

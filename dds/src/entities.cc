@@ -21,6 +21,33 @@ dds_duration_t ToDuration(double seconds) {
   return static_cast<dds_duration_t>(std::llround(seconds * 1e9));
 }
 
+std::string QosPolicyName(std::uint32_t policy_id) {
+  switch (policy_id) {
+    case DDS_DURABILITY_QOS_POLICY_ID:
+      return "DURABILITY";
+    case DDS_DEADLINE_QOS_POLICY_ID:
+      return "DEADLINE";
+    case DDS_LIVELINESS_QOS_POLICY_ID:
+      return "LIVELINESS";
+    case DDS_RELIABILITY_QOS_POLICY_ID:
+      return "RELIABILITY";
+    case DDS_OWNERSHIP_QOS_POLICY_ID:
+      return "OWNERSHIP";
+    case DDS_DESTINATIONORDER_QOS_POLICY_ID:
+      return "DESTINATION_ORDER";
+    case DDS_PRESENTATION_QOS_POLICY_ID:
+      return "PRESENTATION";
+    case DDS_LATENCYBUDGET_QOS_POLICY_ID:
+      return "LATENCY_BUDGET";
+    case DDS_PARTITION_QOS_POLICY_ID:
+      return "PARTITION";
+    case DDS_DATA_REPRESENTATION_QOS_POLICY_ID:
+      return "DATA_REPRESENTATION";
+    default:
+      return "policy " + std::to_string(policy_id);
+  }
+}
+
 Entity::~Entity() {
   // Deleting an entity that its parent already deleted returns ALREADY_DELETED: harmless.
   if (handle_ > 0) dds_delete(handle_);

@@ -38,6 +38,20 @@ NodeBase::NodeBase(const NodeOptions& options)
   next_log_ = Now() + options.log_interval_s;
 }
 
+void NodeBase::Report(const char* node, const std::string& topic, const IncompatibleQos& s,
+                      long& refused) const {
+  if (s.change <= 0) return;
+  refused += s.change;
+  Log(std::string(node) + ": QoS mismatch on " + topic + ": " + std::to_string(s.change) +
+      " remote endpoint(s) not matched, policy " + s.policy +
+      (s.policy == "DEADLINE" ? " (a writer must offer a deadline no longer than its readers "
+                                "request; --state-deadline "
+                                "is " +
+                                    FormatNumber(options_.state_deadline_s) + " s here)"
+                              : "") +
+      "; nothing flows between them (docs/dds.md)");
+}
+
 void NodeBase::Stop() {
   stop_.store(true, std::memory_order_release);
   stop_condition_.Trigger();

@@ -41,11 +41,24 @@ class NodeBase {
     if (options_.log) options_.log(line);
   }
 
+  // Logs a line for each endpoint (a Reader or Writer) that DDS refused to match with a remote
+  // one since the last call: a deadline or reliability mismatch is otherwise silent (nothing
+  // arrives). Returns the refusals counted.
+  template <class... Endpoints>
+  long ReportIncompatibleQos(const char* node, const Endpoints&... endpoints) const {
+    long refused = 0;
+    (Report(node, endpoints.topic(), endpoints.TakeIncompatibleQos(), refused), ...);
+    return refused;
+  }
+
   const NodeOptions& options() const { return options_; }
   const Participant& participant() const { return participant_; }
   const WaitSet& waitset() const { return waitset_; }
 
  private:
+  void Report(const char* node, const std::string& topic, const IncompatibleQos& s,
+              long& refused) const;
+
   NodeOptions options_;
   Participant participant_;
   GuardCondition stop_condition_;

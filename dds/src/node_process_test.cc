@@ -235,5 +235,27 @@ TEST_F(NodeProcessTest, StaleEgoGivesAFlaggedFallbackAndBadSamplesAreCounted) {
   EXPECT_THAT(log, HasSubstr("absurd_speed=1"));
 }
 
+// A source offering a longer state deadline than the planner requests is not matched by DDS, which
+// says nothing: the planner must say it, naming the topic and the policy.
+TEST_F(NodeProcessTest, ADeadlineMismatchIsLoggedNotSilent) {
+  auto planner = StartPlanner("scenario:us101-free");  // requests the default 0.3 s
+  const Road road = Road::FromSpec(MakeScenario("us101-free").road);
+  const Topic<mpdm_msgs_EgoState> ego_topic(participant_, kEgoStateTopic);
+  const Writer<mpdm_msgs_EgoState> lax_writer(participant_, ego_topic, StateQos(1.0));
+  std::string log;
+  for (int k = 0; k < 100 && log.find("QoS mismatch") == std::string::npos; ++k) {
+    lax_writer.Write(ToEgoMsg(testing::OnLane(road, 1, 2, 100, 25, 0.1 * k)));
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    log = planner->Log();
+  }
+  EXPECT_THAT(log, HasSubstr("QoS mismatch on mpdm/ego_state"));
+  EXPECT_THAT(log, HasSubstr("policy DEADLINE"));
+  EXPECT_EQ(lax_writer.MatchedReaders(), 0);
+  // The writer sees the refusal too.
+  EXPECT_GT(lax_writer.TakeIncompatibleQos().total, 0u);
+  EXPECT_EQ(lax_writer.TakeIncompatibleQos().policy, "DEADLINE");
+  EXPECT_EQ(planner->Terminate(), 0);
+}
+
 }  // namespace
 }  // namespace mpdm::dds

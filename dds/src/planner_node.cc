@@ -99,6 +99,8 @@ bool PlannerNode::Impl::Drain(double now) {
   const DeadlineMissed vehicle_missed = vehicle_reader.TakeDeadlineMissed();
   if (ego_missed.change > 0 && !new_ego) ego_deadline_missed = true;
   tracker.Forget(now);
+  const long refused = base.ReportIncompatibleQos("planner", ego_reader, vehicle_reader,
+                                                  prediction_writer, decision_writer);
 
   const std::lock_guard lock(mutex);
   stats.ego_samples += ego_in;
@@ -107,6 +109,7 @@ bool PlannerNode::Impl::Drain(double now) {
   stats.ego_deadline_missed = ego_missed.total;
   stats.vehicle_deadline_missed = vehicle_missed.total;
   stats.vehicles = tracker.vehicle_count();
+  stats.qos_mismatches += refused;
   return new_ego;
 }
 

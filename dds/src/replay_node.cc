@@ -128,6 +128,7 @@ void ReplayNode::Run() {
       next += period;
       // After a stall (a suspended process), do not burst to catch up.
       next = std::max(next, Now() - period);
+      m.base.ReportIncompatibleQos("replay", m.ego_writer, m.vehicle_writer);
       m.base.MaybeLog(Now(), [&] {
         const ReplayNodeStats s = stats();
         return "replay: frame " + std::to_string(frame) + " stamp " + FormatNumber(s.stamp) +

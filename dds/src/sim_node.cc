@@ -173,6 +173,7 @@ SimMetrics SimNode::Run() {
     const auto& driver = static_cast<const DecisionDriver&>(
         traffic.simulator().driver(static_cast<std::size_t>(w.IndexOf(m.ego_id))));
     metrics.steps_without_decision += driver.defaulted() ? 1 : 0;
+    m.base.ReportIncompatibleQos("sim", m.ego_writer, m.vehicle_writer, m.decision_reader);
     m.base.MaybeLog(Now(), [&] {
       char line[200];
       std::snprintf(line, sizeof line,

@@ -127,6 +127,28 @@ class Topic {
   Entity entity_;
 };
 
+// A reader's requested- or a writer's offered-incompatible-QoS status: remote endpoints DDS
+// refused to match (silently, but for this status), with the policy of the last refusal.
+struct IncompatibleQos {
+  std::uint32_t total = 0;
+  std::int32_t change = 0;  // since the last call
+  std::string policy;       // "DEADLINE", "RELIABILITY", ... ("" when none yet)
+};
+// The name of a QoS policy id ("DEADLINE"), "policy N" for one without a name here.
+std::string QosPolicyName(std::uint32_t policy_id);
+
+namespace internal {
+// The offered (writer) or requested (reader) status alike: both structs have the same fields.
+template <class Status>
+IncompatibleQos GetIncompatibleQos(dds_return_t (*get)(dds_entity_t, Status*), dds_entity_t entity,
+                                   const std::string& call) {
+  Status s;
+  Check(get(entity, &s), call);
+  return {s.total_count, s.total_count_change,
+          s.total_count ? QosPolicyName(s.last_policy_id) : ""};
+}
+}  // namespace internal
+
 template <class T>
 class Writer {
  public:
@@ -143,6 +165,12 @@ class Writer {
   void Dispose(const T& sample) const {
     Check(dds_dispose(entity_.handle(), &sample), "dds_dispose(" + topic_ + ")");
   }
+  // Readers DDS did not match because their QoS requests more than this writer offers.
+  IncompatibleQos TakeIncompatibleQos() const {
+    return internal::GetIncompatibleQos(&dds_get_offered_incompatible_qos_status, entity_.handle(),
+                                        "dds_get_offered_incompatible_qos_status(" + topic_ + ")");
+  }
+  const std::string& topic() const { return topic_; }
   // Readers currently matched.
   int MatchedReaders() const {
     dds_publication_matched_status_t s;
@@ -215,6 +243,14 @@ class Reader {
           "dds_get_requested_deadline_missed_status(" + topic_ + ")");
     return {s.total_count, s.total_count_change};
   }
+  // Writers DDS did not match because they offer less than this reader requests (e.g. a longer
+  // deadline period).
+  IncompatibleQos TakeIncompatibleQos() const {
+    return internal::GetIncompatibleQos(
+        &dds_get_requested_incompatible_qos_status, entity_.handle(),
+        "dds_get_requested_incompatible_qos_status(" + topic_ + ")");
+  }
+  const std::string& topic() const { return topic_; }
   int MatchedWriters() const {
     dds_subscription_matched_status_t s;
     Check(dds_get_subscription_matched_status(entity_.handle(), &s),

@@ -37,8 +37,9 @@ struct PlannerNodeStats {
   DropCounters drops;
   long ego_deadline_missed = 0, vehicle_deadline_missed = 0;  // DDS status counts
   std::size_t vehicles = 0;                                   // tracked now
-  double last_cycle_s = 0, max_cycle_s = 0;                   // wall time of a cycle
-  std::string last_decision;  // e.g. "LK-keep lane 3" or "fallback (ego stale: ...)"
+  long qos_mismatches = 0;  // remote endpoints DDS refused to match (logged, docs/dds.md)
+  double last_cycle_s = 0, max_cycle_s = 0;  // wall time of a cycle
+  std::string last_decision;                 // e.g. "LK-keep lane 3" or "fallback (ego stale: ...)"
 };
 
 class PlannerNode {
