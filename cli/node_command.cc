@@ -159,11 +159,14 @@ int RunPlanner(const ParsedArgs& args) {
   options.loop.desired_speed = args.GetDouble("--desired-speed");
   const std::string road_spec =
       args.Has("--road") ? args.Get("--road") : RecordingArg(args, "--road");
-  Road road = dds::LoadRoad(road_spec);
+  std::optional<Road> road;
+  if (road_spec != "dds") road = dds::LoadRoad(road_spec);
   auto planner = std::make_unique<MpdmPlanner>(
       config, LoadBehaviorPredictor(ResolvePredictor(args.Get("--model"))));
-  std::fprintf(stderr, "planner: model %s, road %s (%zu lanes), %.0f Hz, deadline %.0f ms\n",
-               planner->predictor().name().c_str(), road_spec.c_str(), road.lanes().size(),
+  std::fprintf(stderr, "planner: model %s, road %s (%s), %.0f Hz, deadline %.0f ms\n",
+               planner->predictor().name().c_str(), road_spec.c_str(),
+               road ? (std::to_string(road->lanes().size()) + " lanes").c_str()
+                    : "from the source, on mpdm/road",
                options.rate_hz, 1e3 * options.loop.planning_deadline_s);
   dds::PlannerNode node(std::move(planner), std::move(road), options);
   watcher.OnSignal([&] { node.Stop(); });
@@ -178,6 +181,8 @@ int RunPlanner(const ParsedArgs& args) {
                                 {"vehicle_samples", s.vehicle_samples},
                                 {"vehicles", s.vehicles},
                                 {"qos_mismatches", s.qos_mismatches},
+                                {"roads", s.roads},
+                                {"road_errors", s.road_errors},
                                 {"dropped", s.drops.total()},
                                 {"dropped_by_reason", s.drops.Summary()},
                                 {"max_cycle_s", s.max_cycle_s}}
@@ -266,9 +271,9 @@ void RegisterNodeCommands(Registry& registry) {
       {.name = "--config", .value_name = "FILE.json", .help = "planner configuration"},
       {.name = "--road",
        .value_name = "SPEC",
-       .help = "the sources' road: an NGSIM file (its estimated road), a highD tracks file "
-               "(direction 1), sim:SCENARIO (the "
-               "simulator's) or scenario:NAME",
+       .help = "the sources' road: dds (the one the source publishes on mpdm/road, followed "
+               "when it changes), an NGSIM file (its estimated road), a highD tracks file "
+               "(direction 1), sim:SCENARIO (the simulator's) or scenario:NAME",
        .default_value = "the first US-101 file in $MPDM_DATA_DIR/ngsim"},
       {.name = "--rate", .value_name = "HZ", .help = "planning rate", .default_value = "10"},
       {.name = "--deadline-ms",

@@ -7,10 +7,10 @@
 #
 # OUT/<node>/ holds what `mpdm node ... --security OUT/<node>` reads: identity_ca.pem, cert.pem,
 # key.pem, permissions_ca.pem, governance.p7s, permissions.p7s. The nodes:
-#   planner  reads the states, writes predictions and decisions
-#   sim      writes the states, reads the decisions (the closed-loop simulator)
-#   replay   writes the states, reads the decisions (a recording played back)
-#   monitor  reads the states, predictions and decisions; writes nothing
+#   planner  reads the states and the road, writes predictions and decisions
+#   sim      writes the states and the road, reads the decisions (the closed-loop simulator)
+#   replay   writes the states and the road, reads the decisions (a recording played back)
+#   monitor  reads the states, the road, predictions and decisions; writes nothing
 # --intruders adds the identities the security tests attack with:
 #   outsider  everything self-made: its own CA, governance and allow-all permissions
 #   expired   an identity of the real CA whose permissions (real CA) expired in 2021
@@ -141,15 +141,16 @@ make_node() {  # name identity_ca not_before not_after permissions_ca "publish" 
 
 make_ca identity_ca "/O=vbin-mpdm/CN=vbin-mpdm identity CA"
 make_ca permissions_ca "/O=vbin-mpdm/CN=vbin-mpdm permissions CA"
-make_node planner identity_ca "$now" "$until" permissions_ca "$outputs" "$states"
-make_node sim identity_ca "$now" "$until" permissions_ca "$states" "planner_decision"
-make_node replay identity_ca "$now" "$until" permissions_ca "$states" "planner_decision"
-make_node monitor identity_ca "$now" "$until" permissions_ca "" "$states $outputs"
+make_node planner identity_ca "$now" "$until" permissions_ca "$outputs" "$states road"
+make_node sim identity_ca "$now" "$until" permissions_ca "$states road" "planner_decision"
+make_node replay identity_ca "$now" "$until" permissions_ca "$states road" "planner_decision"
+make_node monitor identity_ca "$now" "$until" permissions_ca "" "$states road $outputs"
 if [ "$intruders" = 1 ]; then
   make_ca outsider_ca "/O=vbin-mpdm/CN=vbin-mpdm identity CA"  # the same name, another key
-  make_node outsider outsider_ca "$now" "$until" outsider_ca "$states $outputs" "$states $outputs"
+  make_node outsider outsider_ca "$now" "$until" outsider_ca "$states road $outputs" \
+    "$states road $outputs"
   make_node expired identity_ca 2020-01-01T00:00:00 2021-01-01T00:00:00 permissions_ca \
-    "$states $outputs" "$states $outputs"
+    "$states road $outputs" "$states road $outputs"
 fi
 rm -f "$ca/openssl.err" "$ca"/*.srl
 echo "dds_security.sh: identities in $out/{planner,sim,replay,monitor$([ $intruders = 1 ] && echo ,outsider,expired)}; CA keys in $ca"

@@ -1,6 +1,9 @@
 #include "mpdm/dds/convert.h"
 
 #include <cmath>
+#include <stdexcept>
+
+#include "mpdm/common/error.h"
 
 namespace mpdm::dds {
 namespace {
@@ -128,6 +131,105 @@ ReceivedDecision FromMsg(const mpdm_msgs_PlannerDecision& msg) {
   d.deadline_hit = msg.deadline_hit;
   d.evaluations = msg.evaluations._length;
   return d;
+}
+
+namespace {
+
+constexpr std::uint32_t kMaxReferencePoints = 1'000'000;
+constexpr std::uint32_t kMaxLanes = 64;
+constexpr std::uint32_t kMaxKnots = 100'000;
+
+PiecewiseLinear KnotsFromMsg(const dds_sequence_double& xs, const dds_sequence_double& ys,
+                             const std::string& where) {
+  if (xs._length == 0 || xs._length != ys._length || xs._length > kMaxKnots) {
+    throw InputError(where + ": " + std::to_string(xs._length) + " knots and " +
+                     std::to_string(ys._length) + " values (need 1.." + std::to_string(kMaxKnots) +
+                     ", equal)");
+  }
+  std::vector<double> x(xs._buffer, xs._buffer + xs._length),
+      y(ys._buffer, ys._buffer + ys._length);
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    if (!std::isfinite(x[i]) || !std::isfinite(y[i])) throw InputError(where + ": not finite");
+    if (i > 0 && !(x[i] > x[i - 1])) throw InputError(where + ": knots not increasing");
+  }
+  return PiecewiseLinear(std::move(x), std::move(y));
+}
+
+}  // namespace
+
+RoadMessage::RoadMessage(const Road& road, std::uint32_t version) : location_(road.location()) {
+  for (const Eigen::Vector2d& p : road.reference().points()) reference_.push_back({p.x(), p.y()});
+  knots_.reserve(4 * road.lanes().size());  // no reallocation: the lanes point into them
+  for (const Lane& lane : road.lanes()) {
+    mpdm_msgs_LaneGeometry g{};
+    g.id = lane.id;
+    g.kind = static_cast<std::int32_t>(lane.kind);
+    g.s_begin = lane.s_begin;
+    g.s_end = lane.s_end;
+    const auto seq = [&](const std::vector<double>& v) {
+      std::vector<double>& kept = knots_.emplace_back(v);
+      return dds_sequence_double{static_cast<std::uint32_t>(kept.size()),
+                                 static_cast<std::uint32_t>(kept.size()), kept.data(), false};
+    };
+    g.centre_s = seq(lane.centre_offset.xs());
+    g.centre_d = seq(lane.centre_offset.ys());
+    g.width_s = seq(lane.width.xs());
+    g.width = seq(lane.width.ys());
+    lanes_.push_back(g);
+  }
+  msg_.road_id = 0;
+  msg_.version = version;
+  msg_.location = location_.data();
+  msg_.reference = {static_cast<std::uint32_t>(reference_.size()),
+                    static_cast<std::uint32_t>(reference_.size()), reference_.data(), false};
+  msg_.lanes = {static_cast<std::uint32_t>(lanes_.size()),
+                static_cast<std::uint32_t>(lanes_.size()), lanes_.data(), false};
+}
+
+Road RoadFromMsg(const mpdm_msgs_RoadDescription& msg) {
+  const std::string where = "road message (version " + std::to_string(msg.version) + ")";
+  if (msg.reference._length < 2 || msg.reference._length > kMaxReferencePoints) {
+    throw InputError(where + ": reference has " + std::to_string(msg.reference._length) +
+                     " points (need 2.." + std::to_string(kMaxReferencePoints) + ")");
+  }
+  if (msg.lanes._length == 0 || msg.lanes._length > kMaxLanes) {
+    throw InputError(where + ": " + std::to_string(msg.lanes._length) + " lanes (need 1.." +
+                     std::to_string(kMaxLanes) + ")");
+  }
+  std::vector<Eigen::Vector2d> points;
+  points.reserve(msg.reference._length);
+  for (std::uint32_t i = 0; i < msg.reference._length; ++i) {
+    const mpdm_msgs_Point2D& p = msg.reference._buffer[i];
+    if (!std::isfinite(p.x) || !std::isfinite(p.y)) {
+      throw InputError(where + ": reference point " + std::to_string(i) + " not finite");
+    }
+    points.emplace_back(p.x, p.y);
+  }
+  std::vector<Lane> lanes;
+  for (std::uint32_t i = 0; i < msg.lanes._length; ++i) {
+    const mpdm_msgs_LaneGeometry& g = msg.lanes._buffer[i];
+    const std::string lane = where + ": lane " + std::to_string(g.id);
+    if (g.kind < 0 || g.kind > static_cast<int>(LaneKind::kOffRamp)) {
+      throw InputError(lane + ": unknown kind " + std::to_string(g.kind));
+    }
+    if (!std::isfinite(g.s_begin) || !std::isfinite(g.s_end)) {
+      throw InputError(lane + ": s_begin / s_end not finite");
+    }
+    Lane l;
+    l.id = g.id;
+    l.kind = static_cast<LaneKind>(g.kind);
+    l.s_begin = g.s_begin;
+    l.s_end = g.s_end;
+    l.centre_offset = KnotsFromMsg(g.centre_s, g.centre_d, lane + " centre");
+    l.width = KnotsFromMsg(g.width_s, g.width, lane + " width");
+    lanes.push_back(std::move(l));
+  }
+  try {
+    return Road(msg.location != nullptr ? msg.location : "", Polyline(std::move(points)),
+                std::move(lanes));
+  } catch (const std::invalid_argument& e) {
+    throw InputError(where + ": " + e.what());
+  }
 }
 
 }  // namespace mpdm::dds

@@ -2,8 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <gmock/gmock.h>
+
 #include <cmath>
+#include <functional>
 #include <limits>
+
+#include "mpdm/common/error.h"
 
 namespace mpdm::dds {
 namespace {
@@ -116,6 +121,81 @@ TEST(ConvertTest, PredictionMessageListsEveryVehicle) {
   EXPECT_EQ(m.vehicles._buffer[0].p_change_left, 0.15);
   EXPECT_EQ(m.vehicles._buffer[0].source, mpdm_msgs_SOURCE_PADDED);
   EXPECT_EQ(m.vehicles._buffer[1].source, mpdm_msgs_SOURCE_PRIOR);
+}
+
+// A road with a curve, an on-ramp that ends and a lane whose width varies: every field is used.
+Road TestRoad() {
+  SyntheticRoadSpec spec;
+  spec.main_lanes = 3;
+  spec.length = 800;
+  spec.curvature = 1e-3;
+  spec.extra_lanes = {{.kind = LaneKind::kOnRamp, .s_begin = 100, .s_end = 400}};
+  const Road base = Road::FromSpec(spec);
+  std::vector<Lane> lanes = base.lanes();
+  lanes[1].width = PiecewiseLinear({0.0, 400.0, 800.0}, {3.5, 3.8, 3.6});
+  return Road("test", base.reference(), lanes);
+}
+
+TEST(ConvertTest, RoadMessageRoundTripsTheRoad) {
+  const Road road = TestRoad();
+  const RoadMessage message(road, 7);
+  EXPECT_EQ(message.msg().version, 7u);
+  const Road back = RoadFromMsg(message.msg());
+  EXPECT_EQ(back.location(), "test");
+  EXPECT_EQ(back.reference().points(), road.reference().points());
+  ASSERT_EQ(back.lanes().size(), 4u);
+  for (std::size_t i = 0; i < road.lanes().size(); ++i) {
+    const Lane& a = road.lanes()[i];
+    const Lane& b = back.lanes()[i];
+    EXPECT_EQ(b.id, a.id);
+    EXPECT_EQ(b.kind, a.kind);
+    EXPECT_EQ(b.s_begin, a.s_begin);
+    EXPECT_EQ(b.s_end, a.s_end);
+    EXPECT_EQ(b.centre_offset.xs(), a.centre_offset.xs());
+    EXPECT_EQ(b.centre_offset.ys(), a.centre_offset.ys());
+    EXPECT_EQ(b.width.xs(), a.width.xs());
+    EXPECT_EQ(b.width.ys(), a.width.ys());
+  }
+  EXPECT_EQ(back.lanes()[3].kind, LaneKind::kOnRamp);
+  EXPECT_DOUBLE_EQ(back.lane(2).width(200.0), 3.65);
+}
+
+// Each corruption is refused by name, never a crash or a silently different road.
+TEST(ConvertTest, ABadRoadMessageIsRefusedNamingTheField) {
+  const Road road = TestRoad();
+  const auto refused = [&](const std::function<void(mpdm_msgs_RoadDescription&)>& corrupt,
+                           const std::string& expected) {
+    const RoadMessage message(road, 1);
+    mpdm_msgs_RoadDescription msg = message.msg();
+    // Corruptions write into copies of the buffers the message owns.
+    std::vector<mpdm_msgs_Point2D> points(msg.reference._buffer,
+                                          msg.reference._buffer + msg.reference._length);
+    std::vector<mpdm_msgs_LaneGeometry> lanes(msg.lanes._buffer,
+                                              msg.lanes._buffer + msg.lanes._length);
+    msg.reference._buffer = points.data();
+    msg.lanes._buffer = lanes.data();
+    std::vector<double> knots(lanes[0].width._buffer,
+                              lanes[0].width._buffer + lanes[0].width._length);
+    lanes[0].width._buffer = knots.data();
+    corrupt(msg);
+    try {
+      RoadFromMsg(msg);
+      ADD_FAILURE() << "accepted; expected: " << expected;
+    } catch (const InputError& e) {
+      EXPECT_THAT(e.what(), ::testing::HasSubstr(expected));
+    }
+  };
+  refused([](auto& m) { m.reference._length = 1; }, "reference has 1 points");
+  refused([](auto& m) { m.reference._buffer[3].y = NAN; }, "reference point 3 not finite");
+  refused([](auto& m) { m.lanes._length = 0; }, "0 lanes");
+  refused([](auto& m) { m.lanes._length = 100000; }, "100000 lanes");
+  refused([](auto& m) { m.lanes._buffer[2].kind = 9; }, "lane 3: unknown kind 9");
+  refused([](auto& m) { m.lanes._buffer[0].width._buffer[0] = -1; }, "width");
+  refused([](auto& m) { m.lanes._buffer[0].width._length = 0; },
+          "lane 1 width: 1 knots and 0 values");
+  refused([](auto& m) { m.lanes._buffer[1].id = 1; }, "lane");
+  refused([](auto& m) { m.lanes._buffer[1].s_end = m.lanes._buffer[1].s_begin; }, "lane");
+  refused([](auto& m) { m.lanes._buffer[1].centre_s._length = 3; }, "lane 2 centre");
 }
 
 }  // namespace

@@ -90,6 +90,11 @@ Qos& Qos::Volatile() {
   return *this;
 }
 
+Qos& Qos::TransientLocal() {
+  dds_qset_durability(qos_, DDS_DURABILITY_TRANSIENT_LOCAL);
+  return *this;
+}
+
 Qos& Qos::Deadline(double period_s) {
   CheckPositive(period_s, "deadline period (s)");
   dds_qset_deadline(qos_, ToDuration(period_s));

@@ -5,7 +5,8 @@
 // fresh ego) Input -> MpdmPlanner::RunOnce on a 3-lane road. Properties, aborting on a
 // violation: a state message converts to a sample and back unchanged (bit for bit); the tracker
 // never hands the planner a vehicle that fails its checks, so RunOnce may refuse an input only
-// with PlanningInputError; a decision message with any strings and sequence contents converts.
+// with PlanningInputError; a decision message with any strings and sequence contents converts; a
+// road message makes a road or is refused with InputError.
 #include <fuzzer/FuzzedDataProvider.h>
 
 #include <bit>
@@ -16,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "mpdm/common/error.h"
 #include "mpdm/common/road.h"
 #include "mpdm/dds/convert.h"
 #include "mpdm/planner/planner.h"
@@ -121,6 +123,47 @@ void FuzzDecision(FuzzedDataProvider& in) {
   if (d.trajectory.size() != trajectory.size() || d.evaluations != scores.size()) std::abort();
 }
 
+// A road message with any points, lanes and knots: refused by name, or a road that answers
+// queries.
+void FuzzRoadMessage(FuzzedDataProvider& in) {
+  std::vector<mpdm_msgs_Point2D> points(in.ConsumeIntegralInRange(0, 40));
+  double x = 0;
+  for (auto& p : points) p = {x += Value(in, 0.0, 50.0), Value(in, -5.0, 5.0)};
+  std::vector<std::vector<double>> knots;
+  knots.reserve(32);  // no reallocation: the lanes point into them
+  const auto seq = [&](int n, double lo, double hi) {
+    std::vector<double>& v = knots.emplace_back();
+    double at = 0;
+    for (int i = 0; i < n; ++i) v.push_back(at += Value(in, lo, hi));
+    return dds_sequence_double{static_cast<std::uint32_t>(v.size()),
+                               static_cast<std::uint32_t>(v.size()), v.data(), false};
+  };
+  std::vector<mpdm_msgs_LaneGeometry> lanes(in.ConsumeIntegralInRange(0, 8));
+  for (auto& l : lanes) {
+    l.id = in.ConsumeIntegralInRange(-1, 9);
+    l.kind = in.ConsumeIntegralInRange(-1, 4);
+    l.s_begin = Value(in, 0, 100);
+    l.s_end = Value(in, 100, 1000);
+    const int n = in.ConsumeIntegralInRange(0, 4);
+    l.centre_s = seq(n, 0, 300);
+    l.centre_d = seq(in.ConsumeBool() ? n : n + 1, -4, 0);
+    l.width_s = seq(1, 0, 10);
+    l.width = seq(1, 2, 4);
+  }
+  mpdm_msgs_RoadDescription msg{};
+  const std::string location = in.ConsumeRandomLengthString(16);
+  msg.location = const_cast<char*>(location.c_str());
+  msg.reference = {static_cast<std::uint32_t>(points.size()),
+                   static_cast<std::uint32_t>(points.size()), points.data(), false};
+  msg.lanes = {static_cast<std::uint32_t>(lanes.size()), static_cast<std::uint32_t>(lanes.size()),
+               lanes.data(), false};
+  try {
+    const Road road = dds::RoadFromMsg(msg);
+    road.Locate(Eigen::Vector2d(Value(in, 0, 500), Value(in, -10, 2)));
+  } catch (const InputError&) {
+  }
+}
+
 void FuzzScript(const std::uint8_t* data, std::size_t size) {
   FuzzedDataProvider in(data, size);
   SceneTracker tracker(&FuzzRoad());
@@ -128,7 +171,7 @@ void FuzzScript(const std::uint8_t* data, std::size_t size) {
   int plans = 0;
   for (int step = 0; step < 200 && in.remaining_bytes() > 0; ++step) {
     const std::uint64_t writer = in.ConsumeIntegralInRange<std::uint64_t>(1, 3);
-    switch (in.ConsumeIntegralInRange(0, 6)) {
+    switch (in.ConsumeIntegralInRange(0, 7)) {
       case 0:
       case 1:
       case 2:
@@ -156,8 +199,11 @@ void FuzzScript(const std::uint8_t* data, std::size_t size) {
           }
         }
         break;
-      default:
+      case 6:
         FuzzDecision(in);
+        break;
+      default:
+        FuzzRoadMessage(in);
     }
   }
 }

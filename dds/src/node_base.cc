@@ -1,6 +1,7 @@
 #include "node_base.h"
 
 #include "mpdm/common/error.h"
+#include "mpdm/dds/convert.h"
 #include "mpdm/dds/security.h"
 
 namespace mpdm::dds::internal {
@@ -50,6 +51,12 @@ void NodeBase::Report(const char* node, const std::string& topic, const Incompat
                                     FormatNumber(options_.state_deadline_s) + " s here)"
                               : "") +
       "; nothing flows between them (docs/dds.md)");
+}
+
+RoadPublisher::RoadPublisher(const Participant& participant, const Road& road)
+    : topic_(participant, kRoadTopic), writer_(participant, topic_, RoadQos()) {
+  const RoadMessage message(road, 1);
+  writer_.Write(message.msg());
 }
 
 void NodeBase::Stop() {

@@ -6,8 +6,10 @@
 #include <functional>
 #include <string>
 
+#include "mpdm/common/road.h"
 #include "mpdm/dds/entities.h"
 #include "mpdm/dds/node_options.h"
+#include "mpdm/dds/topics.h"
 
 namespace mpdm::dds::internal {
 
@@ -16,6 +18,17 @@ inline constexpr dds_attach_t kStopToken = 1;
 
 // Seconds on the steady clock (receive times, cycle timing).
 double Now();
+
+// A source's road on mpdm/road, written once (RoadQos: transient-local, so a planner that
+// starts later still gets it; version 1).
+class RoadPublisher {
+ public:
+  RoadPublisher(const Participant& participant, const Road& road);
+
+ private:
+  Topic<mpdm_msgs_RoadDescription> topic_;
+  Writer<mpdm_msgs_RoadDescription> writer_;
+};
 
 class NodeBase {
  public:

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <sstream>
 #include <thread>
@@ -233,6 +234,82 @@ TEST_F(NodeProcessTest, StaleEgoGivesAFlaggedFallbackAndBadSamplesAreCounted) {
   EXPECT_THAT(log, HasSubstr("non_finite=1"));
   EXPECT_THAT(log, HasSubstr("unknown_lane=1"));
   EXPECT_THAT(log, HasSubstr("absurd_speed=1"));
+}
+
+// The planner takes the road from the source: it waits for one (saying so), then plans on the
+// replay's road, which the replay publishes.
+TEST_F(NodeProcessTest, APlannerOnTheRoadTopicWaitsThenPlansOnTheReplaysRoad) {
+  auto planner = StartPlanner("dds");
+  for (int i = 0; i < 50 && planner->Log().find("waiting for the road") == std::string::npos; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_THAT(planner->Log(), HasSubstr("waiting for the road on mpdm/road"));
+  auto replay = StartReplay();
+  ASSERT_TRUE(WaitForPlanned(20.0).has_value()) << planner->Log();
+  EXPECT_THAT(planner->Log(), HasSubstr("road received on mpdm/road: version 1"));
+}
+
+// A planner that starts after the source still gets its road (transient-local), and follows the
+// source onto another road: a 3-lane road replaces US-101's (5 lanes and 3 ramps), and the
+// decisions are planned on it (target lanes 1..3, the ego on lane 3 of the new road).
+TEST_F(NodeProcessTest, ALatePlannerGetsTheRoadAndFollowsARoadChange) {
+  const Road five = Road::FromSpec(MakeScenario("us101-free").road);
+  SyntheticRoadSpec spec;
+  spec.main_lanes = 3;
+  spec.length = 3000;
+  spec.curvature = 2e-4;
+  const Road three = Road::FromSpec(spec);
+  const Topic<mpdm_msgs_RoadDescription> road_topic(participant_, kRoadTopic);
+  const Writer<mpdm_msgs_RoadDescription> road_writer(participant_, road_topic, RoadQos());
+  const testing::SourceEndpoints source(participant_);
+  road_writer.Write(RoadMessage(five, 1).msg());
+  auto planner = StartPlanner("dds");  // after the road was written
+  const auto stream = [&](const Road& road, int lane, int& k, int frames,
+                          const std::function<bool(const ReceivedDecision&)>& done) {
+    std::optional<ReceivedDecision> got;
+    for (const int end = k + frames; k < end && !got; ++k) {
+      const double t = 0.1 * k;
+      source.vehicle_writer.Write(ToTrackedMsg(testing::OnLane(road, 2, lane, 160, 25, t)));
+      source.ego_writer.Write(ToEgoMsg(testing::OnLane(road, 1, lane, 100, 25, t)));
+      got = WaitFor(0.1, done);
+    }
+    return got;
+  };
+  int k = 0;
+  const auto planned = [](const ReceivedDecision& d) { return !d.fallback; };
+  ASSERT_TRUE(stream(five, 4, k, 150, planned).has_value()) << planner->Log();
+  EXPECT_THAT(planner->Log(), HasSubstr("road received on mpdm/road: version 1, 8 lanes"));
+
+  road_writer.Write(RoadMessage(three, 2).msg());
+  const auto on_three = stream(three, 3, k, 150, [&](const ReceivedDecision& d) {
+    return !d.fallback && planner->Log().find("road changed") != std::string::npos;
+  });
+  ASSERT_TRUE(on_three.has_value()) << planner->Log();
+  EXPECT_THAT(planner->Log(), HasSubstr("road changed on mpdm/road: version 2, 3 lanes"));
+  // The next decisions are planned on the 3-lane road.
+  int checked = 0;
+  stream(three, 3, k, 20, [&](const ReceivedDecision& d) {
+    if (!d.fallback) {
+      EXPECT_GE(d.target_lane, 1);
+      EXPECT_LE(d.target_lane, 3);
+      ++checked;
+    }
+    return false;
+  });
+  EXPECT_GT(checked, 0);
+  // A malformed road is refused and the current one kept.
+  mpdm_msgs_RoadDescription bad = RoadMessage(three, 3).msg();
+  bad.reference._length = 1;
+  road_writer.Write(bad);
+  EXPECT_TRUE(stream(three, 3, k, 50,
+                     [&](const ReceivedDecision& d) {
+                       return !d.fallback &&
+                              planner->Log().find("road refused") != std::string::npos;
+                     })
+                  .has_value())
+      << planner->Log();
+  EXPECT_THAT(planner->Log(), HasSubstr("reference has 1 points"));
+  EXPECT_EQ(planner->Terminate(), 0);
 }
 
 // A source offering a longer state deadline than the planner requests is not matched by DDS, which

@@ -35,7 +35,8 @@ struct ReplayNode::Impl {
         ego_topic(base.participant(), kEgoStateTopic),
         vehicle_topic(base.participant(), kTrackedVehiclesTopic),
         ego_writer(base.participant(), ego_topic, StateQos(options.node.state_deadline_s)),
-        vehicle_writer(base.participant(), vehicle_topic, StateQos(options.node.state_deadline_s)) {
+        vehicle_writer(base.participant(), vehicle_topic, StateQos(options.node.state_deadline_s)),
+        road_publisher(base.participant(), recording.road) {
     std::optional<std::pair<std::int32_t, std::int32_t>> ego_span;  // its first and last frame
     for (const Track& t : recording.tracks) {
       if (t.vehicle_id != options.ego_id) continue;
@@ -68,6 +69,7 @@ struct ReplayNode::Impl {
   Topic<mpdm_msgs_TrackedVehicleState> vehicle_topic;
   Writer<mpdm_msgs_EgoState> ego_writer;
   Writer<mpdm_msgs_TrackedVehicleState> vehicle_writer;
+  internal::RoadPublisher road_publisher;
   std::int32_t first = 0, last = 0;
   std::set<std::int64_t> live;  // vehicles written in the previous frame
 

@@ -89,7 +89,8 @@ struct SimNode::Impl {
         decision_topic(base.participant(), kPlannerDecisionTopic),
         ego_writer(base.participant(), ego_topic, StateQos(options.node.state_deadline_s)),
         vehicle_writer(base.participant(), vehicle_topic, StateQos(options.node.state_deadline_s)),
-        decision_reader(base.participant(), decision_topic, OutputQos(kOutputDeadlineS)) {
+        decision_reader(base.participant(), decision_topic, OutputQos(kOutputDeadlineS)),
+        road_publisher(base.participant(), SimRoad(options.scenario)) {
     base.waitset().Attach(decision_reader.handle(), kDecisionToken);
   }
 
@@ -105,6 +106,7 @@ struct SimNode::Impl {
   Writer<mpdm_msgs_EgoState> ego_writer;
   Writer<mpdm_msgs_TrackedVehicleState> vehicle_writer;
   Reader<mpdm_msgs_PlannerDecision> decision_reader;
+  internal::RoadPublisher road_publisher;  // the road of --road sim:SCENARIO
   DecisionBox box;
   SimMetrics metrics;
   std::string last_decision = "none";

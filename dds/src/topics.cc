@@ -20,6 +20,8 @@ Qos OutputQos(double deadline_s) {
   return qos;
 }
 
+Qos RoadQos() { return Qos().Reliable().KeepLast(1).TransientLocal(); }
+
 std::string LoopbackConfigPath() {
   if (const char* env = std::getenv("MPDM_DDS_CONFIG"); env != nullptr && *env != '\0') return env;
   const std::vector<std::filesystem::path> dirs =

@@ -45,6 +45,14 @@ EgoLoop::EgoLoop(std::unique_ptr<MpdmPlanner> planner, const Road* road, EgoLoop
   planner_->Init(road);
 }
 
+void EgoLoop::ChangeRoad(const Road* road) {
+  CheckArgument(road != nullptr, "EgoLoop: road", "must not be null");
+  tracker_.ChangeRoad(road);
+  planner_->Init(road);
+  previous_.reset();
+  last_.reset();
+}
+
 const EgoCycle& EgoLoop::Plan(double now, std::optional<std::string> stale) {
   if (!stale) stale = tracker_.Staleness(now);
   PlanningInput input = tracker_.Input();

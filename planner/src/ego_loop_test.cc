@@ -120,6 +120,35 @@ TEST_F(EgoLoopTest, PlansOnTheTrackedSceneAndPassesTheSlowCarAhead) {
   EXPECT_EQ(loop_.last_decision()->policy, cycle.decision.policy);
 }
 
+TEST_F(EgoLoopTest, ARoadChangeStartsTheSceneAfreshOnTheNewRoad) {
+  for (int k = 0; k < 20; ++k) Frame(k);
+  ASSERT_FALSE(loop_.Plan(1.9).decision.fallback);
+  // Lane 5 exists only on the new road: a sample on it was an unknown lane before.
+  StateSample on_five{.id = 7, .stamp = 2.0, .state = {}, .shape = {}, .lane_id = 5};
+  const Road wide = StraightRoad(5);
+  on_five.state = OnLane(wide, 7, 5, 200, 25, 1).now();
+  EXPECT_FALSE(loop_.tracker().AddVehicle(on_five, 1, 2.0));
+  const long dropped = loop_.tracker().drops().total();
+
+  loop_.ChangeRoad(&wide);
+  EXPECT_FALSE(loop_.tracker().has_ego());  // the old road's histories are gone
+  EXPECT_EQ(loop_.tracker().vehicle_count(), 0u);
+  EXPECT_EQ(loop_.last_decision(), nullptr);
+  EXPECT_EQ(loop_.tracker().drops().total(), dropped);  // the counters are kept
+  for (int k = 0; k < 20; ++k) {
+    const double t = 2.0 + 0.1 * k;
+    const World world(&wide, {Simulated(OnLane(wide, 1, 4, 300 + 25 * (t - 2), 25, 1)),
+                              Simulated(OnLane(wide, 7, 5, 310 + 25 * (t - 2), 25, 1))});
+    loop_.tracker().ObserveFrame(world, 0, t);
+  }
+  const EgoCycle cycle = loop_.Plan(3.9);
+  EXPECT_FALSE(cycle.input_rejected);
+  EXPECT_FALSE(cycle.decision.fallback) << cycle.decision.fallback_reason;
+  ASSERT_EQ(cycle.decision.predictions.size(), 1u);
+  EXPECT_EQ(cycle.decision.predictions[0].id, 7);
+  EXPECT_THROW(loop_.ChangeRoad(nullptr), std::invalid_argument);
+}
+
 TEST_F(EgoLoopTest, StaleInputsGiveTheFlaggedFallbackWithTheirReason) {
   Frame(0);
   const EgoCycle late = loop_.Plan(0.5);  // nothing heard for 0.5 s > stale_after_s

@@ -80,6 +80,13 @@ std::optional<DropReason> CheckSample(const StateSample& s, const Road& road) {
   return std::nullopt;
 }
 
+void SceneTracker::ChangeRoad(const Road* road) {
+  CheckArgument(road != nullptr, "road", "must not be null");
+  road_ = road;
+  ego_.reset();
+  vehicles_.clear();
+}
+
 SceneTracker::SceneTracker(const Road* road, TrackerOptions options)
     : road_(road), options_(options) {
   CheckArgument(road != nullptr, "road", "must not be null");

@@ -56,6 +56,28 @@ class PredictionMessage {
   mpdm_msgs_BehaviorPrediction msg_{};
 };
 
+// The road as a message; msg() points into this object (neither copyable nor movable).
+class RoadMessage {
+ public:
+  RoadMessage(const Road& road, std::uint32_t version);
+  RoadMessage(const RoadMessage&) = delete;
+  RoadMessage& operator=(const RoadMessage&) = delete;
+  const mpdm_msgs_RoadDescription& msg() const { return msg_; }
+
+ private:
+  std::string location_;
+  std::vector<mpdm_msgs_Point2D> reference_;
+  std::vector<std::vector<double>> knots_;  // four per lane: centre_s, centre_d, width_s, width
+  std::vector<mpdm_msgs_LaneGeometry> lanes_;
+  mpdm_msgs_RoadDescription msg_{};
+};
+// The road a message describes. Throws InputError naming the field on a message that does not
+// make a road: fewer than 2 reference points, a non-finite value, knots not increasing or of
+// unequal lengths, an unknown lane kind, a lane id < 1 or repeated, s_begin >= s_end, a width
+// <= 0; at most 1,000,000 reference points and 64 lanes (a hostile size is refused before it is
+// copied).
+Road RoadFromMsg(const mpdm_msgs_RoadDescription& msg);
+
 // A received decision as the simulator and the tests use it.
 struct ReceivedDecision {
   std::int64_t ego_id = 0;

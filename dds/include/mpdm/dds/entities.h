@@ -76,6 +76,8 @@ class Qos {
   Qos& KeepLast(int depth);
   // Samples are not kept for late joiners: a restarted node starts from live data.
   Qos& Volatile();
+  // The writer keeps its last samples for readers that join later (which must ask for it too).
+  Qos& TransientLocal();
   // A writer offers (a reader requests) a new sample per instance at least every period_s;
   // otherwise the offered (requested) deadline-missed status fires. Precondition: period_s > 0.
   Qos& Deadline(double period_s);

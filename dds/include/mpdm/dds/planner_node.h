@@ -13,6 +13,7 @@
 // clock: it publishes a flagged fallback when the inputs are stale.
 
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "mpdm/common/road.h"
@@ -38,6 +39,8 @@ struct PlannerNodeStats {
   long ego_deadline_missed = 0, vehicle_deadline_missed = 0;  // DDS status counts
   std::size_t vehicles = 0;                                   // tracked now
   long qos_mismatches = 0;  // remote endpoints DDS refused to match (logged, docs/dds.md)
+  long roads = 0;           // roads taken from mpdm/road
+  long road_errors = 0;     // road messages refused (logged; the current road kept)
   double last_cycle_s = 0, max_cycle_s = 0;  // wall time of a cycle
   std::string last_decision;                 // e.g. "LK-keep lane 3" or "fallback (ego stale: ...)"
 };
@@ -45,9 +48,13 @@ struct PlannerNodeStats {
 class PlannerNode {
  public:
   // Creates the participant, topics, readers and writers on options.node.domain; the planner
-  // runs in an EgoLoop (planner/ego_loop.h) on `road`. Throws DdsError, std::invalid_argument
-  // (bad options, null planner).
-  PlannerNode(std::unique_ptr<MpdmPlanner> planner, Road road, PlannerNodeOptions options);
+  // runs in an EgoLoop (planner/ego_loop.h) on `road`. Without a road (nullopt) it takes the
+  // road from mpdm/road: Run() waits for one (logging that it does, states meanwhile not kept)
+  // and follows its changes (the tracked scene starting afresh on each). With a road, a road on
+  // the topic is ignored (logged once). Throws DdsError, std::invalid_argument (bad options, null
+  // planner).
+  PlannerNode(std::unique_ptr<MpdmPlanner> planner, std::optional<Road> road,
+              PlannerNodeOptions options);
   ~PlannerNode();
   PlannerNode(const PlannerNode&) = delete;
   PlannerNode& operator=(const PlannerNode&) = delete;

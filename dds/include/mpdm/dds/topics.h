@@ -10,6 +10,9 @@
 //   mpdm/planner_decision    mpdm_msgs_PlannerDecision      OutputQos (the simulator requests
 //                                                           the deadline: a lost planner shows)
 //
+//   mpdm/road                mpdm_msgs_RoadDescription      RoadQos: reliable, keep-last-1,
+//                                                           transient-local
+//
 // Nodes run on the loopback configuration shipped in dds/config/loopback.xml unless the user set
 // CYCLONEDDS_URI (UseLoopbackConfigUnlessSet).
 
@@ -25,6 +28,7 @@ inline constexpr const char* kTrackedVehiclesTopic = "mpdm/tracked_vehicles";
 inline constexpr const char* kEgoStateTopic = "mpdm/ego_state";
 inline constexpr const char* kBehaviorPredictionTopic = "mpdm/behavior_prediction";
 inline constexpr const char* kPlannerDecisionTopic = "mpdm/planner_decision";
+inline constexpr const char* kRoadTopic = "mpdm/road";
 
 // The stale threshold of the state streams: 3 missed frames at 10 Hz.
 inline constexpr double kDefaultStateDeadlineS = 0.3;
@@ -44,6 +48,9 @@ inline constexpr double kNoDeadline = std::numeric_limits<double>::infinity();
 // writer at all), or kNoDeadline.
 Qos OutputQos(double deadline_s = kOutputDeadlineS);
 
+// The road: the newest one, kept by its writer for late joiners; no deadline (it is static).
+Qos RoadQos();
+
 template <>
 struct MessageTraits<mpdm_msgs_TrackedVehicleState> {
   static const dds_topic_descriptor_t& descriptor() { return mpdm_msgs_TrackedVehicleState_desc; }
@@ -55,6 +62,10 @@ struct MessageTraits<mpdm_msgs_EgoState> {
 template <>
 struct MessageTraits<mpdm_msgs_BehaviorPrediction> {
   static const dds_topic_descriptor_t& descriptor() { return mpdm_msgs_BehaviorPrediction_desc; }
+};
+template <>
+struct MessageTraits<mpdm_msgs_RoadDescription> {
+  static const dds_topic_descriptor_t& descriptor() { return mpdm_msgs_RoadDescription_desc; }
 };
 template <>
 struct MessageTraits<mpdm_msgs_PlannerDecision> {

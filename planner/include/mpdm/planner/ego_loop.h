@@ -84,6 +84,10 @@ class EgoLoop {
   // (std::logic_error). The cycle is the loop's own, valid until the next Plan.
   const EgoCycle& Plan(double now, std::optional<std::string> stale = std::nullopt);
 
+  // Plans on `road` from now on (the planner re-Init'ed, the tracker starting afresh, no previous
+  // decision: lane ids may mean other lanes). `road` must outlive the loop; not null.
+  void ChangeRoad(const Road* road);
+
   // The decision of the last cycle, null before the first.
   const Decision* last_decision() const { return last_ ? &last_->decision : nullptr; }
 

@@ -95,6 +95,9 @@ class SceneTracker {
   bool AddVehicle(const StateSample& sample, std::uint64_t writer, double now);
   bool AddEgo(const StateSample& sample, std::uint64_t writer, double now);
   void RemoveVehicle(std::int64_t id);
+  // A new road (the source's map changed): every history is dropped (its lanes were the old
+  // road's), the drop counters are kept. `road` must outlive the tracker; not null.
+  void ChangeRoad(const Road* road);
   // Forgets the vehicles not heard of for forget_after_s. The ego is never forgotten: its last
   // state is what a fallback brakes from.
   void Forget(double now);
