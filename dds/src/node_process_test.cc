@@ -298,7 +298,8 @@ TEST_F(NodeProcessTest, ALatePlannerGetsTheRoadAndFollowsARoadChange) {
   });
   EXPECT_GT(checked, 0);
   // A malformed road is refused and the current one kept.
-  mpdm_msgs_RoadDescription bad = RoadMessage(three, 3).msg();
+  const RoadMessage bad_source(three, 3);  // the copy below points into it
+  mpdm_msgs_RoadDescription bad = bad_source.msg();
   bad.reference._length = 1;
   road_writer.Write(bad);
   EXPECT_TRUE(stream(three, 3, k, 50,
