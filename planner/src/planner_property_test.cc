@@ -81,7 +81,11 @@ RandomScene MakeRandomScene(std::mt19937& rng) {
 TEST(PlannerPropertyTest, RandomValidScenesNeverThrowAndTheTrajectoryStaysOnTheRoad) {
   MpdmPlanner planner(PlannerConfig{}, MakeConstantVelocityPredictor());
   std::mt19937 rng(20261217);
+#ifdef NDEBUG
   constexpr int kScenes = 300;
+#else
+  constexpr int kScenes = 60;  // the sanitizer build (Debug) plans about 20 times slower
+#endif
   for (int i = 0; i < kScenes; ++i) {
     const RandomScene scene = MakeRandomScene(rng);
     // The check below can fail: a point a lane beyond the leftmost lane's edge is off the road.
