@@ -210,6 +210,26 @@ TEST_F(SecureProcessTest, ExpiredPermissionsAreRefusedAtTheParticipant) {
   EXPECT_EQ(run.probe["decisions_read"], 0) << run.logs;
 }
 
+// The closed loop, every node secured: the planner takes the simulator's road from mpdm/road and
+// the simulator's ego follows the planner's decisions.
+TEST_F(SecureProcessTest, ASecuredPlannerAndSimRunTheClosedLoop) {
+  const std::string domain = std::to_string(testing::TestDomain(next_slot_++));
+  Child planner(MPDM_BINARY,
+                {"node", "planner", "--model", "cv", "--road", "dds", "--domain", domain,
+                 "--security", Identity("planner")},
+                LogFile("planner"));
+  Child sim(MPDM_BINARY,
+            {"node", "sim", "--scenario", "us101-free", "--seconds", "8", "--json", "--domain",
+             domain, "--security", Identity("sim")},
+            LogFile("sim"));
+  ASSERT_EQ(sim.Wait(90.0), 0) << sim.Log() << "\nplanner log:\n" << planner.Log();
+  const nlohmann::json metrics = LastJson(sim.Log());
+  ASSERT_TRUE(metrics.contains("decisions")) << sim.Log();
+  EXPECT_GE(metrics["decisions"], 40) << sim.Log();  // 8 s at 10 Hz, less the planner's start
+  EXPECT_EQ(metrics["collisions"], 0) << sim.Log();
+  EXPECT_THAT(planner.Log(), HasSubstr("road received on mpdm/road"));
+}
+
 TEST_F(SecureProcessTest, ANodeWithMissingFilesSaysWhich) {
   const fs::path partial = *dir_ / "partial";
   fs::create_directories(partial);
