@@ -18,6 +18,7 @@
 #include "mpdm/common/error.h"
 #include "mpdm/common/recording.h"
 #include "mpdm/dds/planner_node.h"
+#include "mpdm/dds/road_node.h"
 #include "mpdm/dds/security.h"
 #include "mpdm/dds/sources.h"
 #include "mpdm/dds/topics.h"
@@ -218,6 +219,21 @@ int RunReplay(const ParsedArgs& args) {
   return 0;
 }
 
+int RunRoad(const ParsedArgs& args) {
+  SignalWatcher watcher;
+  const std::string spec = args.Has("--road") ? args.Get("--road") : RecordingArg(args, "--road");
+  const long version = args.GetInt("--version");
+  if (version < 1 || version > 0xffffffffL) throw UsageError("--version: must be in 1..2^32-1");
+  const Road road = dds::LoadRoad(spec);
+  dds::RoadNode node(road, static_cast<std::uint32_t>(version), NodeOptionsFromArgs(args));
+  std::fprintf(stderr, "road: %s (%zu lanes, %.0f m) as version %ld on mpdm/road\n", spec.c_str(),
+               road.lanes().size(), road.reference().length(), version);
+  watcher.OnSignal([&] { node.Stop(); });
+  node.Run();
+  watcher.OnSignal(nullptr);
+  return 0;
+}
+
 int RunSim(const ParsedArgs& args) {
   SignalWatcher watcher;
   dds::SimNodeOptions options;
@@ -323,6 +339,27 @@ void RegisterNodeCommands(Registry& registry) {
            "the ego's frames. Stops at the end (unless --loop) or on SIGINT / SIGTERM.",
        .options = replay_options,
        .run = RunReplay});
+
+  std::vector<OptionSpec> road_options = {
+      {.name = "--road",
+       .value_name = "SPEC",
+       .help = "the road: an NGSIM file (its estimated road), a highD tracks file (direction 1), "
+               "sim:SCENARIO or scenario:NAME",
+       .default_value = "the first US-101 file in $MPDM_DATA_DIR/ngsim"},
+      {.name = "--version",
+       .value_name = "N",
+       .help = "the road's version, in the planners' logs",
+       .default_value = "1"}};
+  AddNodeOptions(road_options);
+  registry.Add(
+      {.path = {"node", "road"},
+       .summary = "publish a road on mpdm/road for planners on --road dds (a map publisher)",
+       .description =
+           "Publishes the road on mpdm/road (reliable, transient-local: a planner that starts\n"
+           "later still gets it) and keeps it there until SIGINT / SIGTERM. For sources that do\n"
+           "not publish their road (the replay and the simulator do).",
+       .options = road_options,
+       .run = RunRoad});
 
   std::vector<OptionSpec> sim_options = {
       {.name = "--scenario",

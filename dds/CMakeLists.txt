@@ -10,7 +10,7 @@ find_package(CycloneDDS REQUIRED)
 
 mpdm_add_library(dds
   SOURCES src/entities.cc src/topics.cc src/convert.cc src/security.cc src/node_base.cc
-          src/planner_node.cc
+          src/planner_node.cc src/road_node.cc
   DEPS mpdm::msgs mpdm::planner CycloneDDS::ddsc)
 # DDS Security's plugins, loaded by Cyclone with dlopen: Debian keeps them in libddsc0debian's
 # private folder, which dlopen does not search, so the full path goes into the participant's QoS

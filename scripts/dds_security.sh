@@ -11,6 +11,7 @@
 #   sim      writes the states and the road, reads the decisions (the closed-loop simulator)
 #   replay   writes the states and the road, reads the decisions (a recording played back)
 #   monitor  reads the states, the road, predictions and decisions; writes nothing
+#   map      writes the road (`mpdm node road`)
 # --intruders adds the identities the security tests attack with:
 #   outsider  everything self-made: its own CA, governance and allow-all permissions
 #   expired   an identity of the real CA whose permissions (real CA) expired in 2021
@@ -145,6 +146,7 @@ make_node planner identity_ca "$now" "$until" permissions_ca "$outputs" "$states
 make_node sim identity_ca "$now" "$until" permissions_ca "$states road" "planner_decision"
 make_node replay identity_ca "$now" "$until" permissions_ca "$states road" "planner_decision"
 make_node monitor identity_ca "$now" "$until" permissions_ca "" "$states road $outputs"
+make_node map identity_ca "$now" "$until" permissions_ca "road" ""
 if [ "$intruders" = 1 ]; then
   make_ca outsider_ca "/O=vbin-mpdm/CN=vbin-mpdm identity CA"  # the same name, another key
   make_node outsider outsider_ca "$now" "$until" outsider_ca "$states road $outputs" \
@@ -153,4 +155,4 @@ if [ "$intruders" = 1 ]; then
     "$states road $outputs" "$states road $outputs"
 fi
 rm -f "$ca/openssl.err" "$ca"/*.srl
-echo "dds_security.sh: identities in $out/{planner,sim,replay,monitor$([ $intruders = 1 ] && echo ,outsider,expired)}; CA keys in $ca"
+echo "dds_security.sh: identities in $out/{planner,sim,replay,monitor,map$([ $intruders = 1 ] && echo ,outsider,expired)}; CA keys in $ca"

@@ -53,9 +53,10 @@ void NodeBase::Report(const char* node, const std::string& topic, const Incompat
       "; nothing flows between them (docs/dds.md)");
 }
 
-RoadPublisher::RoadPublisher(const Participant& participant, const Road& road)
+RoadPublisher::RoadPublisher(const Participant& participant, const Road& road,
+                             std::uint32_t version)
     : topic_(participant, kRoadTopic), writer_(participant, topic_, RoadQos()) {
-  const RoadMessage message(road, 1);
+  const RoadMessage message(road, version);
   writer_.Write(message.msg());
 }
 

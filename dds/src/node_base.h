@@ -20,10 +20,11 @@ inline constexpr dds_attach_t kStopToken = 1;
 double Now();
 
 // A source's road on mpdm/road, written once (RoadQos: transient-local, so a planner that
-// starts later still gets it; version 1).
+// starts later still gets it).
 class RoadPublisher {
  public:
-  RoadPublisher(const Participant& participant, const Road& road);
+  RoadPublisher(const Participant& participant, const Road& road, std::uint32_t version = 1);
+  int readers() const { return writer_.MatchedReaders(); }
 
  private:
   Topic<mpdm_msgs_RoadDescription> topic_;

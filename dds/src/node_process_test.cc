@@ -313,6 +313,27 @@ TEST_F(NodeProcessTest, ALatePlannerGetsTheRoadAndFollowsARoadChange) {
   EXPECT_EQ(planner->Terminate(), 0);
 }
 
+// A map publisher for sources that do not publish their road: the planner on --road dds plans on
+// the road `mpdm node road` publishes.
+TEST_F(NodeProcessTest, TheRoadNodeGivesAPlannerItsRoad) {
+  std::vector<std::string> args = {"node",      "road", "--road", "scenario:us101-free",
+                                   "--version", "4"};
+  const auto common = Common();
+  args.insert(args.end(), common.begin(), common.end());
+  Child road_node(MPDM_BINARY, args, LogFile("road"));
+  auto planner = StartPlanner("dds");
+  const Road road = Road::FromSpec(MakeScenario("us101-free").road);
+  const testing::SourceEndpoints source(participant_);
+  std::optional<ReceivedDecision> planned;
+  for (int k = 0; k < 150 && !planned; ++k) {
+    source.ego_writer.Write(ToEgoMsg(testing::OnLane(road, 1, 2, 100, 25, 0.1 * k)));
+    planned = WaitFor(0.1, [](const ReceivedDecision& d) { return !d.fallback; });
+  }
+  ASSERT_TRUE(planned.has_value()) << planner->Log() << "\nroad node log:\n" << road_node.Log();
+  EXPECT_THAT(planner->Log(), HasSubstr("road received on mpdm/road: version 4, 8 lanes"));
+  EXPECT_EQ(road_node.Terminate(), 0) << road_node.Log();
+}
+
 // A source offering a longer state deadline than the planner requests is not matched by DDS, which
 // says nothing: the planner must say it, naming the topic and the policy.
 TEST_F(NodeProcessTest, ADeadlineMismatchIsLoggedNotSilent) {
