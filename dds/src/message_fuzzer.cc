@@ -159,7 +159,9 @@ void FuzzRoadMessage(FuzzedDataProvider& in) {
                lanes.data(), false};
   try {
     const Road road = dds::RoadFromMsg(msg);
-    road.Locate(Eigen::Vector2d(Value(in, 0, 500), Value(in, -10, 2)));
+    // A finite query: Locate refuses a non-finite point by contract (std::invalid_argument).
+    road.Locate(Eigen::Vector2d(in.ConsumeFloatingPointInRange(0.0, 500.0),
+                                in.ConsumeFloatingPointInRange(-10.0, 2.0)));
   } catch (const InputError&) {
   }
 }
