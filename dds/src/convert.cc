@@ -83,10 +83,8 @@ DecisionMessage::DecisionMessage(const Decision& d, std::int64_t ego_id)
   msg_.stamp = d.input_stamp;
   msg_.policy = policy_.data();
   msg_.target_lane = d.target_lane;
-  msg_.trajectory = {static_cast<uint32_t>(trajectory_.size()),
-                     static_cast<uint32_t>(trajectory_.size()), trajectory_.data(), false};
-  msg_.evaluations = {static_cast<uint32_t>(evaluations_.size()),
-                      static_cast<uint32_t>(evaluations_.size()), evaluations_.data(), false};
+  Borrow(msg_.trajectory, trajectory_);
+  Borrow(msg_.evaluations, evaluations_);
   msg_.fallback = d.fallback;
   msg_.fallback_reason = reason_.data();
   msg_.planning_time = d.planning_seconds;
@@ -108,8 +106,7 @@ PredictionMessage::PredictionMessage(const std::vector<BehaviorLikelihood>& pred
   msg_.ego_id = ego_id;
   msg_.stamp = stamp;
   msg_.model = model_.data();
-  msg_.vehicles = {static_cast<uint32_t>(vehicles_.size()), static_cast<uint32_t>(vehicles_.size()),
-                   vehicles_.data(), false};
+  Borrow(msg_.vehicles, vehicles_);
 }
 
 ReceivedDecision FromMsg(const mpdm_msgs_PlannerDecision& msg) {
@@ -166,24 +163,17 @@ RoadMessage::RoadMessage(const Road& road, std::uint32_t version) : location_(ro
     g.kind = static_cast<std::int32_t>(lane.kind);
     g.s_begin = lane.s_begin;
     g.s_end = lane.s_end;
-    const auto seq = [&](const std::vector<double>& v) {
-      std::vector<double>& kept = knots_.emplace_back(v);
-      return dds_sequence_double{static_cast<std::uint32_t>(kept.size()),
-                                 static_cast<std::uint32_t>(kept.size()), kept.data(), false};
-    };
-    g.centre_s = seq(lane.centre_offset.xs());
-    g.centre_d = seq(lane.centre_offset.ys());
-    g.width_s = seq(lane.width.xs());
-    g.width = seq(lane.width.ys());
+    Borrow(g.centre_s, knots_.emplace_back(lane.centre_offset.xs()));
+    Borrow(g.centre_d, knots_.emplace_back(lane.centre_offset.ys()));
+    Borrow(g.width_s, knots_.emplace_back(lane.width.xs()));
+    Borrow(g.width, knots_.emplace_back(lane.width.ys()));
     lanes_.push_back(g);
   }
   msg_.road_id = 0;
   msg_.version = version;
   msg_.location = location_.data();
-  msg_.reference = {static_cast<std::uint32_t>(reference_.size()),
-                    static_cast<std::uint32_t>(reference_.size()), reference_.data(), false};
-  msg_.lanes = {static_cast<std::uint32_t>(lanes_.size()),
-                static_cast<std::uint32_t>(lanes_.size()), lanes_.data(), false};
+  Borrow(msg_.reference, reference_);
+  Borrow(msg_.lanes, lanes_);
 }
 
 Road RoadFromMsg(const mpdm_msgs_RoadDescription& msg) {

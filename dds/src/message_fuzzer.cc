@@ -114,10 +114,8 @@ void FuzzDecision(FuzzedDataProvider& in) {
   msg.policy = const_cast<char*>(text());
   msg.fallback_reason = const_cast<char*>(text());
   msg.target_lane = in.ConsumeIntegral<int>();
-  msg.trajectory._buffer = trajectory.data();
-  msg.trajectory._length = msg.trajectory._maximum = static_cast<std::uint32_t>(trajectory.size());
-  msg.evaluations._buffer = scores.data();
-  msg.evaluations._length = msg.evaluations._maximum = static_cast<std::uint32_t>(scores.size());
+  dds::Borrow(msg.trajectory, trajectory);
+  dds::Borrow(msg.evaluations, scores);
   msg.fallback = in.ConsumeBool();
   const dds::ReceivedDecision d = dds::FromMsg(msg);
   if (d.trajectory.size() != trajectory.size() || d.evaluations != scores.size()) std::abort();
@@ -131,12 +129,11 @@ void FuzzRoadMessage(FuzzedDataProvider& in) {
   for (auto& p : points) p = {x += Value(in, 0.0, 50.0), Value(in, -5.0, 5.0)};
   std::vector<std::vector<double>> knots;
   knots.reserve(32);  // no reallocation: the lanes point into them
-  const auto seq = [&](int n, double lo, double hi) {
+  const auto knots_into = [&](dds_sequence_double& seq, int n, double lo, double hi) {
     std::vector<double>& v = knots.emplace_back();
     double at = 0;
     for (int i = 0; i < n; ++i) v.push_back(at += Value(in, lo, hi));
-    return dds_sequence_double{static_cast<std::uint32_t>(v.size()),
-                               static_cast<std::uint32_t>(v.size()), v.data(), false};
+    dds::Borrow(seq, v);
   };
   std::vector<mpdm_msgs_LaneGeometry> lanes(in.ConsumeIntegralInRange(0, 8));
   for (auto& l : lanes) {
@@ -145,18 +142,16 @@ void FuzzRoadMessage(FuzzedDataProvider& in) {
     l.s_begin = Value(in, 0, 100);
     l.s_end = Value(in, 100, 1000);
     const int n = in.ConsumeIntegralInRange(0, 4);
-    l.centre_s = seq(n, 0, 300);
-    l.centre_d = seq(in.ConsumeBool() ? n : n + 1, -4, 0);
-    l.width_s = seq(1, 0, 10);
-    l.width = seq(1, 2, 4);
+    knots_into(l.centre_s, n, 0, 300);
+    knots_into(l.centre_d, in.ConsumeBool() ? n : n + 1, -4, 0);
+    knots_into(l.width_s, 1, 0, 10);
+    knots_into(l.width, 1, 2, 4);
   }
   mpdm_msgs_RoadDescription msg{};
   const std::string location = in.ConsumeRandomLengthString(16);
   msg.location = const_cast<char*>(location.c_str());
-  msg.reference = {static_cast<std::uint32_t>(points.size()),
-                   static_cast<std::uint32_t>(points.size()), points.data(), false};
-  msg.lanes = {static_cast<std::uint32_t>(lanes.size()), static_cast<std::uint32_t>(lanes.size()),
-               lanes.data(), false};
+  dds::Borrow(msg.reference, points);
+  dds::Borrow(msg.lanes, lanes);
   try {
     const Road road = dds::RoadFromMsg(msg);
     // A finite query: Locate refuses a non-finite point by contract (std::invalid_argument).

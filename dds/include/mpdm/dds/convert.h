@@ -24,6 +24,15 @@ StateSample FromMsg(const mpdm_msgs_EgoState& msg);
 mpdm_msgs_TrackedVehicleState ToTrackedMsg(const StateSample& sample);
 mpdm_msgs_EgoState ToEgoMsg(const StateSample& sample);
 
+// Points the DDS sequence `seq` at the elements of `elements`, which keeps them (the sequence
+// neither owns nor releases them): valid while `elements` is neither resized nor destroyed.
+template <class Seq, class T>
+void Borrow(Seq& seq, std::vector<T>& elements) {
+  seq._maximum = seq._length = static_cast<std::uint32_t>(elements.size());
+  seq._buffer = elements.data();
+  seq._release = false;
+}
+
 // Output messages own their strings and sequences: msg() points into this object, which is
 // therefore neither copyable nor movable; msg() is valid for its lifetime.
 class DecisionMessage {
