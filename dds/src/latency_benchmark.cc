@@ -53,10 +53,7 @@ void BM_EndToEnd(benchmark::State& state, const char* model) {
   if (!secure_dir.empty()) args.insert(args.end(), {"--security", secure_dir + "/planner"});
   testing::Child planner(MPDM_BINARY, args, log);
   const Road road = SimRoad("us101-free");
-  const Participant p =
-      secure_dir.empty()
-          ? Participant(domain)
-          : Participant(domain, SecureParticipantQos(SecurityFilesIn(secure_dir + "/sim")));
+  const Participant p = MakeParticipant(domain, secure_dir.empty() ? "" : secure_dir + "/sim");
   const testing::SourceEndpoints source(p);
 
   // Vehicles around the ego (lane 3 of 5, s = 400 m), n / 5 per lane about 300 m / (n / 5) apart.

@@ -6,32 +6,13 @@
 
 namespace mpdm::dds::internal {
 
-namespace {
-
-Participant MakeParticipant(const NodeOptions& options) {
-  if (options.security_dir.empty()) return Participant(options.domain);
-  const Qos qos = SecureParticipantQos(SecurityFilesIn(options.security_dir));
-  try {
-    return Participant(options.domain, qos);
-  } catch (const DdsError& e) {
-    // The return code is a bare "Error"; Cyclone logs its reason to stderr just before.
-    throw InputError("DDS Security refused this node's participant with the files of " +
-                     options.security_dir + " (" + e.what() +
-                     "; Cyclone's reason is in the line above): e.g. a certificate or permissions "
-                     "signed by another CA, a subject that does not match, or permissions outside "
-                     "their validity");
-  }
-}
-
-}  // namespace
-
 double Now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 NodeBase::NodeBase(const NodeOptions& options)
     : options_(options),
-      participant_(MakeParticipant(options)),
+      participant_(MakeParticipant(options.domain, options.security_dir)),
       stop_condition_(participant_),
       waitset_(participant_) {
   CheckPositive(options.state_deadline_s, "state_deadline_s");

@@ -103,7 +103,7 @@ class SecureProcessTest : public ::testing::Test {
       probe = std::make_unique<Child>(SECURITY_PROBE, probe_args, LogFile("probe"));
     }
 
-    const Participant p(domain, SecureParticipantQos(SecurityFilesIn(Identity("sim"))));
+    const Participant p = MakeParticipant(domain, Identity("sim"));
     const Road road = Road::FromSpec(MakeScenario("us101-free").road);
     const testing::SourceEndpoints source(p);
     SceneRun run;

@@ -68,4 +68,19 @@ Qos SecureParticipantQos(const SecurityFiles& files) {
   return qos;
 }
 
+Participant MakeParticipant(dds_domainid_t domain, const std::string& security_dir) {
+  if (security_dir.empty()) return Participant(domain);
+  const Qos qos = SecureParticipantQos(SecurityFilesIn(security_dir));
+  try {
+    return Participant(domain, qos);
+  } catch (const DdsError& e) {
+    // The return code is a bare "Error"; Cyclone logs its reason to stderr just before.
+    throw InputError("DDS Security refused the participant with the files of " + security_dir +
+                     " (" + e.what() +
+                     "; Cyclone's reason is in the line above): e.g. a certificate or permissions "
+                     "signed by another CA, a subject that does not match, or permissions outside "
+                     "their validity");
+  }
+}
+
 }  // namespace mpdm::dds

@@ -69,11 +69,8 @@ int Run(const Args& a) {
   const Road road = LoadRoad(a.road);
   nlohmann::json report = {{"written", 0}, {"decisions_read", 0}};
   std::unique_ptr<Participant> p;
-  report["participant"] = Try([&] {
-    p = a.security.empty() ? std::make_unique<Participant>(a.domain)
-                           : std::make_unique<Participant>(
-                                 a.domain, SecureParticipantQos(SecurityFilesIn(a.security)));
-  });
+  report["participant"] =
+      Try([&] { p = std::make_unique<Participant>(MakeParticipant(a.domain, a.security)); });
   if (!p) {
     std::printf("%s\n", report.dump().c_str());
     return 0;

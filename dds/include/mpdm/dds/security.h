@@ -37,4 +37,10 @@ std::string SecurityPluginDir();
 // the Participant constructor throw DdsError.
 Qos SecureParticipantQos(const SecurityFiles& files);
 
+// A participant on `domain`: plain DDS when `security_dir` is empty, else secured with that
+// identity directory (SecurityFilesIn, SecureParticipantQos). Throws InputError naming the
+// directory when files are missing or Cyclone refuses them (its reason is on stderr just
+// before), DdsError for other DDS failures.
+Participant MakeParticipant(dds_domainid_t domain, const std::string& security_dir);
+
 }  // namespace mpdm::dds
