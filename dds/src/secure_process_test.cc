@@ -28,24 +28,6 @@ using ::testing::HasSubstr;
 
 constexpr const char* kRoad = "scenario:us101-free";
 
-// The last line of `log` that parses as a JSON object (the children print one at the end; the
-// planner's is indented over several lines, so a block from a line "{" to a line "}" counts).
-nlohmann::json LastJson(const std::string& log) {
-  nlohmann::json found;
-  std::size_t pos = 0;
-  while ((pos = log.find('{', pos)) != std::string::npos) {
-    const std::size_t end = log.find("\n}", pos);
-    const std::size_t line_end = log.find('\n', pos);
-    for (const std::size_t stop : {line_end, end == std::string::npos ? end : end + 2}) {
-      if (stop == std::string::npos) continue;
-      const auto j = nlohmann::json::parse(log.substr(pos, stop - pos), nullptr, false);
-      if (!j.is_discarded() && j.is_object()) found = j;
-    }
-    ++pos;
-  }
-  return found;
-}
-
 // What one run gives: the planner's end counters, the intruder's report, the decisions heard.
 struct SceneRun {
   nlohmann::json planner, probe;
@@ -125,11 +107,11 @@ class SecureProcessTest : public ::testing::Test {
       }
     }
     planner.Terminate();
-    run.planner = LastJson(planner.Log());
+    run.planner = testing::LastJson(planner.Log());
     run.logs = "planner log:\n" + planner.Log();
     if (probe) {
       probe->Wait(20.0);
-      run.probe = LastJson(probe->Log());
+      run.probe = testing::LastJson(probe->Log());
       run.logs += "\nintruder log:\n" + probe->Log();
     }
     return run;
@@ -223,7 +205,7 @@ TEST_F(SecureProcessTest, ASecuredPlannerAndSimRunTheClosedLoop) {
              domain, "--security", Identity("sim")},
             LogFile("sim"));
   ASSERT_EQ(sim.Wait(90.0), 0) << sim.Log() << "\nplanner log:\n" << planner.Log();
-  const nlohmann::json metrics = LastJson(sim.Log());
+  const nlohmann::json metrics = testing::LastJson(sim.Log());
   ASSERT_TRUE(metrics.contains("decisions")) << sim.Log();
   EXPECT_GE(metrics["decisions"], 40) << sim.Log();  // 8 s at 10 Hz, less the planner's start
   EXPECT_EQ(metrics["collisions"], 0) << sim.Log();

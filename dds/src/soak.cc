@@ -86,14 +86,6 @@ Options Parse(int argc, char** argv) {
   return o;
 }
 
-// The planner's end counters: the JSON block it prints on stdout.
-nlohmann::json PlannerCounters(const std::string& log) {
-  const std::size_t begin = log.rfind("\n{");
-  const std::size_t end = log.find("\n}", begin == std::string::npos ? 0 : begin);
-  if (begin == std::string::npos || end == std::string::npos) return {};
-  return nlohmann::json::parse(log.substr(begin + 1, end - begin + 1), nullptr, false);
-}
-
 long CountOf(const std::string& summary, const std::string& reason) {
   std::smatch m;
   if (std::regex_search(summary, m, std::regex(reason + "=([0-9]+)"))) return std::stol(m[1]);
@@ -213,7 +205,7 @@ int Run(const Options& o) {
   const long rss_end = ProcKb(planner.pid(), "VmRSS");
   const long hwm = ProcKb(planner.pid(), "VmHWM");
   const int rc = planner.Terminate(10.0);
-  const nlohmann::json counters = PlannerCounters(planner.Log());
+  const nlohmann::json counters = testing::LastJson(planner.Log());
   const std::string dropped = counters.value("dropped_by_reason", std::string());
   const long non_finite = CountOf(dropped, "non_finite");
   const double growth = rss_after_first_minute > 0

@@ -16,6 +16,8 @@
 #include <thread>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "mpdm/common/road.h"
 #include "mpdm/dds/convert.h"
 #include "mpdm/dds/entities.h"
@@ -121,6 +123,28 @@ struct SourceEndpoints {
   Reader<mpdm_msgs_PlannerDecision> decisions;
   WaitSet waitset;
 };
+
+// The last JSON object in `log`, an empty object when there is none: the children print one at
+// the end, on one line or (the planner's --json) indented from a line "{" to a line "}".
+inline nlohmann::json LastJson(const std::string& log) {
+  nlohmann::json found = nlohmann::json::object();
+  std::size_t pos = 0;
+  while ((pos = log.find('{', pos)) != std::string::npos) {
+    const std::size_t end = log.find("\n}", pos);
+    const std::size_t line_end = log.find('\n', pos);
+    std::size_t next = pos + 1;
+    for (const std::size_t stop : {line_end, end == std::string::npos ? end : end + 2}) {
+      if (stop == std::string::npos) continue;
+      const auto j = nlohmann::json::parse(log.substr(pos, stop - pos), nullptr, false);
+      if (!j.is_discarded() && j.is_object()) {
+        found = j;
+        next = stop;  // its inner objects are not candidates
+      }
+    }
+    pos = next;
+  }
+  return found;
+}
 
 // A vehicle on a lane centre at road position s0 + speed * t, heading along the road.
 inline StateSample OnLane(const Road& road, std::int64_t id, int lane, double s0, double speed,
