@@ -127,7 +127,7 @@ int Run(const Options& o) {
     sample.stamp = t;
     return sample;
   };
-  for (int k = 0; NowS() < end && planner.pid() > 0; ++k) {
+  for (int k = 0; NowS() < end && planner.Running(); ++k) {
     const double t = 0.1 * k;
     const double now = NowS();
     if (now >= next_restart) {  // the replay restarts: new participant, new writers
@@ -201,7 +201,7 @@ int Run(const Options& o) {
     const double slack = next_frame - NowS();
     if (slack > 0) std::this_thread::sleep_for(std::chrono::duration<double>(slack));
   }
-  const bool alive = planner.pid() > 0;
+  const bool alive = planner.Running();
   const long rss_end = ProcKb(planner.pid(), "VmRSS");
   const long hwm = ProcKb(planner.pid(), "VmHWM");
   const int rc = planner.Terminate(10.0);

@@ -67,27 +67,35 @@ class Child {
     kill(pid_, SIGKILL);
     waitpid(pid_, nullptr, 0);
     pid_ = -1;
+    exit_code_ = -1;
   }
-  // SIGTERM, then the exit code within timeout_s (SIGKILL and -1 when it does not exit).
+  // SIGTERM, then the exit code within timeout_s (SIGKILL and -1 when it does not exit); the
+  // exit code it already had when it exited before.
   int Terminate(double timeout_s = 5.0) {
-    if (pid_ <= 0) return -1;
-    kill(pid_, SIGTERM);
+    if (pid_ > 0) kill(pid_, SIGTERM);
     return Wait(timeout_s);
   }
-  // The exit code once it exits, at most timeout_s from now (then SIGKILL and -1).
+  // The exit code once it exits, at most timeout_s from now (then SIGKILL and -1); -1 for a
+  // process killed by a signal.
   int Wait(double timeout_s) {
-    if (pid_ <= 0) return -1;
     const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-    while (std::chrono::steady_clock::now() < end) {
-      int status = 0;
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    while (Running()) {
+      if (std::chrono::steady_clock::now() >= end) {
+        Kill();
+        return -1;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
-    Kill();
-    return -1;
+    return exit_code_;
+  }
+  // Whether it has not exited yet; reaps it (keeping its exit code for Wait) once it has.
+  bool Running() {
+    if (pid_ <= 0) return false;
+    int status = 0;
+    if (waitpid(pid_, &status, WNOHANG) != pid_) return true;
+    pid_ = -1;
+    exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return false;
   }
   pid_t pid() const { return pid_; }  // -1 once reaped
   std::string Log() const {
@@ -100,6 +108,7 @@ class Child {
  private:
   std::string log_;
   pid_t pid_ = -1;
+  int exit_code_ = -1;  // once reaped
 };
 
 // What a source needs on its participant: writers of the state topics and a reader of the
