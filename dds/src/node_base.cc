@@ -24,13 +24,14 @@ void NodeBase::Report(const char* node, const std::string& topic, const Incompat
                       long& refused) const {
   if (s.change <= 0) return;
   refused += s.change;
+  const std::string hint =
+      s.policy == "DEADLINE"
+          ? " (a writer must offer a deadline no longer than its readers request; "
+            "--state-deadline is " +
+                FormatNumber(options_.state_deadline_s) + " s here)"
+          : "";
   Log(std::string(node) + ": QoS mismatch on " + topic + ": " + std::to_string(s.change) +
-      " remote endpoint(s) not matched, policy " + s.policy +
-      (s.policy == "DEADLINE" ? " (a writer must offer a deadline no longer than its readers "
-                                "request; --state-deadline "
-                                "is " +
-                                    FormatNumber(options_.state_deadline_s) + " s here)"
-                              : "") +
+      " remote endpoint(s) not matched, policy " + s.policy + hint +
       "; nothing flows between them (docs/dds.md)");
 }
 

@@ -89,11 +89,12 @@ class NodeProcessTest : public ::testing::Test {
   std::vector<std::string> Common() const {
     return {"--domain", std::to_string(domain_), "--log-interval", "0.5"};
   }
-  std::unique_ptr<Child> StartPlanner(const std::string& road) {
+  std::unique_ptr<Child> StartPlanner(const std::string& road,
+                                      const std::string& log_name = "planner") {
     std::vector<std::string> args = {"node", "planner", "--model", "cv", "--road", road};
     const auto common = Common();
     args.insert(args.end(), common.begin(), common.end());
-    return std::make_unique<Child>(MPDM_BINARY, args, LogFile("planner"));
+    return std::make_unique<Child>(MPDM_BINARY, args, LogFile(log_name));
   }
   std::unique_ptr<Child> StartReplay() {
     std::vector<std::string> args = {"node",          "replay", "--recording",
@@ -335,25 +336,32 @@ TEST_F(NodeProcessTest, TheRoadNodeGivesAPlannerItsRoad) {
 }
 
 // A source offering a longer state deadline than the planner requests is not matched by DDS, which
-// says nothing: the planner must say it, naming the topic and the policy.
+// says nothing: the planner must say it, naming the topic and the policy; a planner still waiting
+// for its road (--road dds) too.
 TEST_F(NodeProcessTest, ADeadlineMismatchIsLoggedNotSilent) {
   auto planner = StartPlanner("scenario:us101-free");  // requests the default 0.3 s
+  auto waiting = StartPlanner("dds", "waiting_planner");
   const Road road = Road::FromSpec(MakeScenario("us101-free").road);
   const Topic<mpdm_msgs_EgoState> ego_topic(participant_, kEgoStateTopic);
   const Writer<mpdm_msgs_EgoState> lax_writer(participant_, ego_topic, StateQos(1.0));
-  std::string log;
-  for (int k = 0; k < 100 && log.find("QoS mismatch") == std::string::npos; ++k) {
+  const auto told = [](const Child& c) {
+    return c.Log().find("QoS mismatch") != std::string::npos;
+  };
+  for (int k = 0; k < 100 && !(told(*planner) && told(*waiting)); ++k) {
     lax_writer.Write(ToEgoMsg(testing::OnLane(road, 1, 2, 100, 25, 0.1 * k)));
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    log = planner->Log();
   }
-  EXPECT_THAT(log, HasSubstr("QoS mismatch on mpdm/ego_state"));
-  EXPECT_THAT(log, HasSubstr("policy DEADLINE"));
+  for (const Child* c : {planner.get(), waiting.get()}) {
+    EXPECT_THAT(c->Log(), HasSubstr("QoS mismatch on mpdm/ego_state"));
+    EXPECT_THAT(c->Log(), HasSubstr("policy DEADLINE"));
+  }
+  EXPECT_THAT(waiting->Log(), HasSubstr("waiting for the road"));
   EXPECT_EQ(lax_writer.MatchedReaders(), 0);
   // The writer sees the refusal too.
   EXPECT_GT(lax_writer.TakeIncompatibleQos().total, 0u);
   EXPECT_EQ(lax_writer.TakeIncompatibleQos().policy, "DEADLINE");
   EXPECT_EQ(planner->Terminate(), 0);
+  EXPECT_EQ(waiting->Terminate(), 0);
 }
 
 }  // namespace

@@ -117,6 +117,12 @@ void PlannerNode::Impl::TakeRoad() {
 
 bool PlannerNode::Impl::Drain(double now) {
   TakeRoad();
+  // Before the road too: a mismatched source is what a planner waiting for input must hear of.
+  if (const long refused = base.ReportIncompatibleQos("planner", ego_reader, vehicle_reader,
+                                                      prediction_writer, decision_writer)) {
+    const std::lock_guard lock(mutex);
+    stats.qos_mismatches += refused;
+  }
   if (!loop) {  // no road yet: states cannot be checked against lanes, so they are not kept
     ego_reader.Take(kTakeBatch);
     vehicle_reader.Take(kTakeBatch);
@@ -156,8 +162,6 @@ bool PlannerNode::Impl::Drain(double now) {
   const DeadlineMissed vehicle_missed = vehicle_reader.TakeDeadlineMissed();
   if (ego_missed.change > 0 && !new_ego) ego_deadline_missed = true;
   tracker().Forget(now);
-  const long refused = base.ReportIncompatibleQos("planner", ego_reader, vehicle_reader,
-                                                  prediction_writer, decision_writer);
 
   const std::lock_guard lock(mutex);
   stats.ego_samples += ego_in;
@@ -166,7 +170,6 @@ bool PlannerNode::Impl::Drain(double now) {
   stats.ego_deadline_missed = ego_missed.total;
   stats.vehicle_deadline_missed = vehicle_missed.total;
   stats.vehicles = tracker().vehicle_count();
-  stats.qos_mismatches += refused;
   return new_ego;
 }
 
