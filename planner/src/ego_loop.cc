@@ -46,8 +46,7 @@ EgoLoop::EgoLoop(std::unique_ptr<MpdmPlanner> planner, const Road* road, EgoLoop
 }
 
 void EgoLoop::ChangeRoad(const Road* road) {
-  CheckArgument(road != nullptr, "EgoLoop: road", "must not be null");
-  tracker_.ChangeRoad(road);
+  tracker_.ChangeRoad(road);  // first: it refuses a null road before anything has changed
   planner_->Init(road);
   previous_.reset();
   last_.reset();
