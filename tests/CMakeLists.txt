@@ -16,10 +16,11 @@ if(TARGET mpdm_prediction)
 endif()
 
 if(TARGET mpdm_closed_loop)
+  # Slow: about 350 s under the sanitizers, 5 s in Release; make asan-test skips the slow label.
   mpdm_add_test(closed_loop_integration_test
     SOURCES closed_loop_integration_test.cc
     DEPS mpdm::closed_loop mpdm_test_support
-    LABELS integration)
+    LABELS integration slow)
   # The campaign script's GNU parallel sharding (skipped without highD data or GNU parallel).
   add_test(NAME highd_closed_loop_shards_test
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/highd_closed_loop_shards_test.sh ${CMAKE_BINARY_DIR}
