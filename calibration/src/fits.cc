@@ -11,6 +11,7 @@
 
 #include "mpdm/common/error.h"
 #include "mpdm/common/smoothing.h"
+#include "mpdm/common/statistics.h"
 #include "mpdm/common/units.h"
 
 namespace mpdm {
@@ -386,6 +387,225 @@ NoiseEstimate EstimateMeasurementNoise(const NgsimTable& raw, int half_window) {
     out.lateral_m = std::sqrt(sy / static_cast<double>(out.samples));
   }
   return out;
+}
+
+// ------------------------------------------------------------------------------------------------
+// Critical gaps.
+
+namespace {
+
+// An observation reduced to what its likelihood needs: the accepted corner and the staircase
+// (Pareto front) of the rejected rectangles clipped to it, lead decreasing, lag increasing.
+struct GapStaircase {
+  GapPair accepted;
+  std::vector<GapPair> front;
+  bool inconsistent = false;
+};
+
+GapStaircase Staircase(const GapObservation& o) {
+  GapStaircase s;
+  s.accepted = o.accepted;
+  std::vector<GapPair> clipped;
+  for (const GapPair& r : o.rejected) {
+    const GapPair c{std::min(r.lead_m, o.accepted.lead_m), std::min(r.lag_m, o.accepted.lag_m)};
+    // A rectangle with a side <= 0 holds no critical pair (critical gaps are positive).
+    if (!(c.lead_m > 0) || !(c.lag_m > 0)) continue;
+    if (c.lead_m >= o.accepted.lead_m && c.lag_m >= o.accepted.lag_m) s.inconsistent = true;
+    clipped.push_back(c);
+  }
+  std::sort(clipped.begin(), clipped.end(), [](const GapPair& a, const GapPair& b) {
+    return a.lead_m != b.lead_m ? a.lead_m > b.lead_m : a.lag_m > b.lag_m;
+  });
+  double max_lag = 0;
+  for (const GapPair& c : clipped) {
+    if (c.lag_m > max_lag) {
+      s.front.push_back(c);
+      max_lag = c.lag_m;
+    }
+  }
+  return s;
+}
+
+// A value and its gradient in the four parameters (lead mu, ln lead sigma, lag mu, ln lag sigma):
+// forward-mode differentiation by hand, which the likelihood needs only for products and sums.
+struct Graded {
+  double v = 0;
+  std::array<double, 4> d{};
+  Graded operator-(const Graded& o) const {
+    Graded r{v - o.v, {}};
+    for (int i = 0; i < 4; ++i) r.d[i] = d[i] - o.d[i];
+    return r;
+  }
+  Graded operator*(const Graded& o) const {
+    Graded r{v * o.v, {}};
+    for (int i = 0; i < 4; ++i) r.d[i] = d[i] * o.v + v * o.d[i];
+    return r;
+  }
+};
+
+// Log-normal CDF at a data value x (+infinity: 1, x <= 0: 0), with its derivatives in mu and
+// ln sigma placed at parameter index `first` and `first + 1`: dF/dmu = -phi(z) / sigma and
+// dF/dln(sigma) = -phi(z) z, z = (ln x - mu) / sigma.
+Graded LogNormalCdf(double x, double mu, double sigma, int first) {
+  Graded f;
+  if (!(x > 0)) return f;
+  if (std::isinf(x)) {
+    f.v = 1.0;
+    return f;
+  }
+  const double z = (std::log(x) - mu) / sigma;
+  const double density = std::exp(-0.5 * z * z) / std::sqrt(2.0 * std::numbers::pi);
+  f.v = 0.5 * std::erfc(-z / std::numbers::sqrt2);
+  f.d[first] = -density / sigma;
+  f.d[first + 1] = -density * z;
+  return f;
+}
+
+// P(c in [0, l_a] x [0, g_a] and outside every rejected rectangle): the accepted rectangle minus
+// the union of the staircase's rectangles, summed strip by strip along the lag axis.
+Graded StaircaseProbability(const GapStaircase& s, const CriticalGapParams& p) {
+  const auto lead = [&](double x) { return LogNormalCdf(x, p.lead_mu, p.lead_sigma, 0); };
+  const auto lag = [&](double x) { return LogNormalCdf(x, p.lag_mu, p.lag_sigma, 2); };
+  Graded prob = lead(s.accepted.lead_m) * lag(s.accepted.lag_m);
+  Graded below;  // F_G at the previous step (0 below the first)
+  for (const GapPair& c : s.front) {
+    const Graded fg = lag(c.lag_m);
+    prob = prob - lead(c.lead_m) * (fg - below);
+    below = fg;
+  }
+  return prob;
+}
+
+CriticalGapParams FromVector(const double* q) {
+  return {q[0], std::exp(q[1]), q[2], std::exp(q[3])};
+}
+
+// The mean negative log-likelihood over the drivers and its gradient.
+class CriticalGapCost final : public ceres::FirstOrderFunction {
+ public:
+  explicit CriticalGapCost(const std::vector<GapStaircase>* drivers) : drivers_(drivers) {}
+  int NumParameters() const override { return 4; }
+  bool Evaluate(const double* q, double* cost, double* gradient) const override {
+    const CriticalGapParams p = FromVector(q);
+    double sum = 0;
+    std::array<double, 4> g{};
+    for (const GapStaircase& s : *drivers_) {
+      const Graded prob = StaircaseProbability(s, p);
+      const double v = std::max(prob.v, 1e-300);
+      sum -= std::log(v);
+      for (int i = 0; i < 4; ++i) g[i] -= prob.d[i] / v;
+    }
+    const double n = static_cast<double>(drivers_->size());
+    *cost = sum / n;
+    if (gradient != nullptr) {
+      for (int i = 0; i < 4; ++i) gradient[i] = g[i] / n;
+    }
+    return std::isfinite(*cost);
+  }
+
+ private:
+  const std::vector<GapStaircase>* drivers_;
+};
+
+}  // namespace
+
+double CriticalGapFit::lead_median() const { return std::exp(params.lead_mu); }
+double CriticalGapFit::lag_median() const { return std::exp(params.lag_mu); }
+
+double CriticalGapLikelihood(const GapObservation& o, const CriticalGapParams& p) {
+  CheckArgument(p.lead_sigma > 0 && p.lag_sigma > 0, "params", "sigmas must be positive");
+  const GapStaircase s = Staircase(o);
+  if (s.inconsistent) return 0.0;
+  return std::max(0.0, StaircaseProbability(s, p).v);
+}
+
+CriticalGapFit FitCriticalGaps(std::span<const GapObservation> observations) {
+  CriticalGapFit fit;
+  std::vector<GapStaircase> drivers;
+  std::vector<double> lead, lag;
+  for (const GapObservation& o : observations) {
+    GapStaircase s = Staircase(o);
+    if (s.inconsistent || !(o.accepted.lead_m > 0) || !(o.accepted.lag_m > 0)) {
+      ++fit.inconsistent;
+      continue;
+    }
+    fit.with_rejected += s.front.empty() ? 0 : 1;
+    lead.push_back(o.accepted.lead_m);
+    lag.push_back(o.accepted.lag_m);
+    drivers.push_back(std::move(s));
+  }
+  CheckArgument(drivers.size() >= 10, "observations", "need at least 10 consistent drivers");
+  fit.drivers = drivers.size();
+  // Start from the accepted gaps' own log-normals (an upper bound on the critical ones).
+  const auto start = [](const std::vector<double>& v) {
+    const LogNormalFit f = FitLogNormal(v);
+    return std::array<double, 2>{f.mu, std::log(std::max(f.sigma, 0.05))};
+  };
+  const auto l0 = start(lead);
+  const auto g0 = start(lag);
+  std::array<double, 4> q = {l0[0], l0[1], g0[0], g0[1]};
+
+  ceres::GradientProblem problem(new CriticalGapCost(&drivers));
+  ceres::GradientProblemSolver::Options options;
+  options.line_search_direction_type = ceres::LBFGS;
+  options.max_num_iterations = 500;
+  options.logging_type = ceres::SILENT;
+  ceres::GradientProblemSolver::Summary summary;
+  ceres::Solve(options, problem, q.data(), &summary);
+  fit.converged = summary.termination_type == ceres::CONVERGENCE;
+  fit.params = FromVector(q.data());
+  fit.log_likelihood = -summary.final_cost * static_cast<double>(drivers.size());
+  return fit;
+}
+
+// ------------------------------------------------------------------------------------------------
+// AR(1) wander.
+
+double Ar1Fit::StationarySd() const {
+  return phi * phi < 1 ? sigma_e / std::sqrt(1 - phi * phi)
+                       : std::numeric_limits<double>::infinity();
+}
+
+double Ar1Fit::CorrelationTimeS() const {
+  if (phi >= 1) return std::numeric_limits<double>::infinity();
+  return phi > 0 ? -dt / std::log(phi) : 0.0;
+}
+
+Ar1Fit FitAr1(const std::vector<std::vector<double>>& series, double dt) {
+  CheckArgument(dt > 0 && std::isfinite(dt), "dt", "must be positive");
+  Ar1Fit fit;
+  fit.dt = dt;
+  double sxy = 0, sxx = 0;
+  std::vector<std::vector<double>> centred;
+  std::vector<double> means;
+  for (const std::vector<double>& x : series) {
+    if (x.size() < 3) continue;
+    const double mean = std::accumulate(x.begin(), x.end(), 0.0) / static_cast<double>(x.size());
+    std::vector<double> c(x.size());
+    for (std::size_t k = 0; k < x.size(); ++k) c[k] = x[k] - mean;
+    for (std::size_t k = 1; k < c.size(); ++k) {
+      sxy += c[k] * c[k - 1];
+      sxx += c[k - 1] * c[k - 1];
+    }
+    fit.samples += c.size() - 1;
+    means.push_back(mean);
+    centred.push_back(std::move(c));
+  }
+  CheckArgument(fit.samples >= 10 && sxx > 0, "series", "need at least 10 varying pairs");
+  fit.series = centred.size();
+  fit.phi = sxy / sxx;
+  double sse = 0;
+  for (const std::vector<double>& c : centred) {
+    for (std::size_t k = 1; k < c.size(); ++k) {
+      const double e = c[k] - fit.phi * c[k - 1];
+      sse += e * e;
+    }
+  }
+  fit.sigma_e = std::sqrt(sse / static_cast<double>(fit.samples));
+  const Summary m = Summarise(means);
+  fit.mean_removed_m = m.mean;
+  fit.offset_sd_m = m.stddev;
+  return fit;
 }
 
 }  // namespace mpdm

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <random>
 
@@ -256,6 +257,142 @@ TEST(MeasurementNoiseTest, WhiteNoiseShowsAsItsStandardDeviationTimesTheResidual
   const double factor = std::sqrt(1.0 - 167.0 / 1105.0);
   EXPECT_NEAR(n.longitudinal_m, factor * sigma_lon, 0.03 * factor * sigma_lon);
   EXPECT_NEAR(n.lateral_m, factor * sigma_lat, 0.03 * factor * sigma_lat);
+}
+
+// --- Critical gaps ---------------------------------------------------------------------------
+
+double LogNormalCdfRef(double x, double mu, double sigma) {
+  return 0.5 * std::erfc(-(std::log(x) - mu) / (sigma * std::numbers::sqrt2));
+}
+
+TEST(CriticalGapTest, OneGapAndOneRejectionIsTroutbecksDifference) {
+  // No lead vehicle (lead gap +infinity) leaves only the lag gap: F(a) - F(r).
+  const CriticalGapParams p{.lead_mu = 2.0, .lead_sigma = 0.5, .lag_mu = 2.5, .lag_sigma = 0.4};
+  const double inf = std::numeric_limits<double>::infinity();
+  const GapObservation o{{inf, 20.0}, {{inf, 9.0}}};
+  EXPECT_NEAR(CriticalGapLikelihood(o, p),
+              LogNormalCdfRef(20.0, 2.5, 0.4) - LogNormalCdfRef(9.0, 2.5, 0.4), 1e-12);
+  // Without rejections it is the probability that both critical gaps fit the accepted ones.
+  const GapObservation only{{12.0, 20.0}, {}};
+  EXPECT_NEAR(CriticalGapLikelihood(only, p),
+              LogNormalCdfRef(12.0, 2.0, 0.5) * LogNormalCdfRef(20.0, 2.5, 0.4), 1e-12);
+  // A rejected gap at least as large in both is explained by no driver.
+  EXPECT_EQ(CriticalGapLikelihood({{12.0, 20.0}, {{13.0, 25.0}}}, p), 0.0);
+}
+
+TEST(CriticalGapTest, StaircaseProbabilityMatchesMonteCarlo) {
+  const CriticalGapParams p{.lead_mu = 2.2, .lead_sigma = 0.6, .lag_mu = 2.4, .lag_sigma = 0.5};
+  // Rejections that overlap, dominate one another and exceed the accepted gap in one coordinate.
+  const GapObservation o{{18.0, 22.0},
+                         {{25.0, 6.0}, {10.0, 15.0}, {8.0, 12.0}, {4.0, 30.0}, {-2.0, 40.0}}};
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> z;
+  const int n = 400000;
+  int inside = 0;
+  for (int i = 0; i < n; ++i) {
+    const double cl = std::exp(p.lead_mu + p.lead_sigma * z(rng));
+    const double cg = std::exp(p.lag_mu + p.lag_sigma * z(rng));
+    bool ok = cl <= o.accepted.lead_m && cg <= o.accepted.lag_m;
+    for (const GapPair& r : o.rejected) ok = ok && !(cl <= r.lead_m && cg <= r.lag_m);
+    inside += ok ? 1 : 0;
+  }
+  const double mc = static_cast<double>(inside) / n;
+  EXPECT_NEAR(CriticalGapLikelihood(o, p), mc, 4 * std::sqrt(mc * (1 - mc) / n));
+}
+
+// Drivers with known critical gaps meet random gaps until one fits both of theirs.
+std::vector<GapObservation> SimulateGapChoices(const CriticalGapParams& truth, int drivers,
+                                               std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> z;
+  std::lognormal_distribution<double> offered(std::log(15.0), 0.7);
+  std::vector<GapObservation> out;
+  for (int d = 0; d < drivers; ++d) {
+    const double cl = std::exp(truth.lead_mu + truth.lead_sigma * z(rng));
+    const double cg = std::exp(truth.lag_mu + truth.lag_sigma * z(rng));
+    GapObservation o;
+    for (int k = 0; k < 200; ++k) {
+      const GapPair g{offered(rng), offered(rng)};
+      if (g.lead_m >= cl && g.lag_m >= cg) {
+        o.accepted = g;
+        out.push_back(o);
+        break;
+      }
+      o.rejected.push_back(g);
+    }
+  }
+  return out;
+}
+
+TEST(CriticalGapTest, RecoversKnownCriticalGapsWhereAcceptedGapsAloneOverstateThem) {
+  const CriticalGapParams truth{
+      .lead_mu = std::log(8.0), .lead_sigma = 0.45, .lag_mu = std::log(12.0), .lag_sigma = 0.35};
+  const std::vector<GapObservation> obs = SimulateGapChoices(truth, 1500, 11);
+  const CriticalGapFit fit = FitCriticalGaps(obs);
+  EXPECT_TRUE(fit.converged);
+  EXPECT_EQ(fit.inconsistent, 0u);
+  EXPECT_EQ(fit.drivers, obs.size());
+  EXPECT_GT(fit.with_rejected, obs.size() / 2);
+  EXPECT_NEAR(fit.lead_median(), 8.0, 0.6);
+  EXPECT_NEAR(fit.lag_median(), 12.0, 0.8);
+  EXPECT_NEAR(fit.params.lead_sigma, 0.45, 0.08);
+  EXPECT_NEAR(fit.params.lag_sigma, 0.35, 0.08);
+  // The accepted gaps alone put the medians well above the critical ones.
+  std::vector<double> lead;
+  for (const GapObservation& o : obs) lead.push_back(o.accepted.lead_m);
+  EXPECT_GT(FitLogNormal(lead).Median(), 1.3 * 8.0);
+  // The optimum beats the truth only by sampling noise, and beats a shifted guess clearly.
+  const auto mean_log_l = [&](const CriticalGapParams& q) {
+    double s = 0;
+    for (const GapObservation& o : obs) s += std::log(CriticalGapLikelihood(o, q));
+    return s;
+  };
+  EXPECT_NEAR(fit.log_likelihood, mean_log_l(fit.params), 1e-6 * std::fabs(fit.log_likelihood));
+  EXPECT_GE(fit.log_likelihood, mean_log_l(truth) - 1e-6);
+  CriticalGapParams off = truth;
+  off.lead_mu += 0.3;
+  EXPECT_GT(fit.log_likelihood, mean_log_l(off) + 10);
+}
+
+TEST(CriticalGapTest, InconsistentDriversAreCountedAndTooFewAreRefused) {
+  std::vector<GapObservation> obs = SimulateGapChoices(
+      {.lead_mu = 2.0, .lead_sigma = 0.4, .lag_mu = 2.3, .lag_sigma = 0.4}, 40, 3);
+  obs.push_back({{10.0, 10.0}, {{11.0, 12.0}}});
+  obs.push_back({{-1.0, 10.0}, {}});
+  const CriticalGapFit fit = FitCriticalGaps(obs);
+  EXPECT_EQ(fit.inconsistent, 2u);
+  EXPECT_EQ(fit.drivers, obs.size() - 2);
+  EXPECT_THROW(FitCriticalGaps(std::span(obs).first(5)), std::invalid_argument);
+}
+
+// --- AR(1) wander -------------------------------------------------------------------------------
+
+TEST(Ar1Test, RecoversAKnownProcessAndIgnoresEachSeriesOwnOffset) {
+  const double phi = 0.92, sigma_e = 0.05, dt = 0.2;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> z;
+  std::vector<std::vector<double>> series;
+  for (int s = 0; s < 60; ++s) {
+    const double offset = 0.3 * z(rng);  // a driver's steady place in its lane
+    double x = sigma_e / std::sqrt(1 - phi * phi) * z(rng);
+    std::vector<double> v;
+    for (int k = 0; k < 500; ++k) {
+      v.push_back(offset + x);
+      x = phi * x + sigma_e * z(rng);
+    }
+    series.push_back(v);
+  }
+  const Ar1Fit fit = FitAr1(series, dt);
+  EXPECT_EQ(fit.series, 60u);
+  EXPECT_EQ(fit.samples, 60u * 499u);
+  // Removing each series' mean biases phi down by about (1 + 3 phi) / n (Kendall 1954).
+  EXPECT_NEAR(fit.phi, phi - (1 + 3 * phi) / 500.0, 0.01);
+  EXPECT_NEAR(fit.sigma_e, sigma_e, 0.003);
+  EXPECT_NEAR(fit.offset_sd_m, 0.3, 0.08);
+  EXPECT_NEAR(fit.CorrelationTimeS(), -dt / std::log(fit.phi), 1e-12);
+  EXPECT_NEAR(fit.StationarySd(), fit.sigma_e / std::sqrt(1 - fit.phi * fit.phi), 1e-12);
+  EXPECT_THROW(FitAr1(series, 0.0), std::invalid_argument);
+  EXPECT_THROW(FitAr1({{1.0, 2.0}}, dt), std::invalid_argument);
 }
 
 }  // namespace

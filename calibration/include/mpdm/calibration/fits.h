@@ -132,4 +132,73 @@ struct NoiseEstimate {
 // 2 half_window + 1 frames.
 NoiseEstimate EstimateMeasurementNoise(const NgsimTable& raw, int half_window = 7);
 
+// ------------------------------------------------------------------------------------------------
+// Critical gaps from accepted and rejected gaps.
+
+// A lane changer's view of the target lane: bumper gaps to the vehicle that will lead it there
+// and to the one that will follow it (m; +infinity where there is none, <= 0 where a vehicle is
+// alongside).
+struct GapPair {
+  double lead_m = 0, lag_m = 0;
+};
+
+// One driver: the gap it took, and the gaps it let pass while looking for one.
+struct GapObservation {
+  GapPair accepted;
+  std::vector<GapPair> rejected;
+};
+
+// Each driver has a critical lead gap c_l and a critical lag gap c_g, log-normal and independent
+// across drivers, and takes a gap only when lead >= c_l and lag >= c_g: the generator's rule
+// (traffic/human_driver.h). Troutbeck's method (1992) generalised to the two gaps: a driver who
+// accepted (l_a, g_a) after rejecting (l_j, g_j), j = 1..m, has (c_l, c_g) in the rectangle
+// [0, l_a] x [0, g_a] and outside every rejected rectangle [0, l_j] x [0, g_j]. The likelihood is
+// that region's probability, exactly (a staircase of rectangles). With one gap and one rejection
+// it is Troutbeck's F(a) - F(r).
+struct CriticalGapParams {
+  double lead_mu = 2.0, lead_sigma = 0.5;  // ln c_l ~ N(mu, sigma^2)
+  double lag_mu = 2.0, lag_sigma = 0.5;
+};
+
+// The probability above for one driver (0 when a rejected pair is at least as large as the
+// accepted one in both gaps: no critical pair explains it).
+double CriticalGapLikelihood(const GapObservation& o, const CriticalGapParams& p);
+
+struct CriticalGapFit {
+  CriticalGapParams params;
+  std::size_t drivers = 0;        // observations used
+  std::size_t with_rejected = 0;  // ... that let at least one gap pass
+  std::size_t inconsistent = 0;   // left out: likelihood 0 at every parameter
+  double log_likelihood = 0;      // at the optimum, over the drivers used
+  bool converged = false;
+  double lead_median() const;  // exp(mu)
+  double lag_median() const;
+};
+
+// Maximum likelihood of the four parameters (Ceres L-BFGS on the mean negative log-likelihood,
+// analytic derivatives; sigma kept positive through its logarithm), started from log-normal fits
+// to the accepted gaps. Inconsistent observations are counted and left out. Throws
+// std::invalid_argument when fewer than 10 observations remain.
+CriticalGapFit FitCriticalGaps(std::span<const GapObservation> observations);
+
+// ------------------------------------------------------------------------------------------------
+// In-lane lateral wander: a first-order autoregression.
+
+// x_k = phi x_{k-1} + e_k, e_k ~ N(0, sigma_e^2), sampled every dt; the discrete
+// Ornstein-Uhlenbeck process. Its stationary standard deviation is sigma_e / sqrt(1 - phi^2) and
+// its correlation time -dt / ln(phi).
+struct Ar1Fit {
+  double phi = 0, sigma_e = 0, dt = 0.1;
+  double mean_removed_m = 0;  // mean of the per-series means (the drivers' offsets in lane)
+  double offset_sd_m = 0;     // sd of the per-series means
+  std::size_t series = 0, samples = 0;  // pairs (x_{k-1}, x_k) used
+  double StationarySd() const;
+  double CorrelationTimeS() const;  // +infinity when phi >= 1
+};
+
+// Least squares (the conditional maximum likelihood) of phi over every series with at least 3
+// samples, each series minus its own mean (a driver's steady offset in its lane is not wander).
+// Preconditions: dt > 0; at least 10 pairs (std::invalid_argument).
+Ar1Fit FitAr1(const std::vector<std::vector<double>>& series, double dt);
+
 }  // namespace mpdm
