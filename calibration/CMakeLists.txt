@@ -9,6 +9,7 @@ mpdm_add_library(calibration
     src/car_following_data.cc
     src/data_sources.cc
     src/fits.cc
+    src/recorded_traffic.cc
     src/calibration.cc
     src/validation.cc
     src/report.cc
@@ -20,5 +21,6 @@ target_compile_definitions(mpdm_calibration PRIVATE
 
 mpdm_add_test(calibration_test
   SOURCES src/car_following_data_test.cc src/fits_test.cc src/data_sources_test.cc
+          src/recorded_traffic_test.cc
           src/validation_test.cc
   DEPS mpdm::calibration)
