@@ -199,11 +199,36 @@ TEST(GeneratorTest, ShortDenseRunHasNoCollisions) {
             g.recorded.lane_changes_completed + g.recorded.lane_changes_aborted - 10);
 }
 
+TEST(GeneratorTest, TruckShareIsOfAllVehiclesThoughTrucksKeepOutOfLaneOne) {
+  ScenarioSpec s = MakeScenario("highd-dense");
+  s.truck_share = 0.3;
+  const GeneratedTraffic g = GenerateTraffic(s, Options(10.0, 60, 4));
+  std::map<std::int64_t, int> class_of;
+  std::map<std::int64_t, int> first_lane;
+  for (const NgsimRow& r : g.table.rows) {
+    class_of.emplace(r.vehicle_id, r.vehicle_class);
+    first_lane.emplace(r.vehicle_id, r.lane_id);
+  }
+  int trucks = 0, trucks_entering_lane1 = 0;
+  for (const auto& [id, cls] : class_of) {
+    trucks += cls == 3 ? 1 : 0;
+    trucks_entering_lane1 += cls == 3 && first_lane[id] == 1 ? 1 : 0;
+  }
+  const double n = static_cast<double>(class_of.size());
+  ASSERT_GT(n, 500);
+  // Binomial sd at n ~ 700: 0.017.
+  EXPECT_NEAR(trucks / n, 0.3, 0.06);
+  EXPECT_LT(trucks_entering_lane1, trucks / 20);
+}
+
 TEST(GeneratorTest, RampVehiclesLeaveTheEndingOnRampBeforeItEnds) {
   const ScenarioSpec s = MakeScenario("i80-free");
   const GeneratedTraffic g = GenerateTraffic(s, Options(1.0, 60, 2));
   const Road road = Road::FromSpec(s.road);
-  const double ramp_end_ft = road.lane(7).s_end * kMetersToFeet;
+  // Local_Y carries the measurement noise of the default population: a front at the ramp's end
+  // may be written up to a few noise sds beyond it.
+  const double ramp_end_ft =
+      (road.lane(7).s_end + 4 * DefaultPopulation().noise_longitudinal_m) * kMetersToFeet;
   std::map<std::int64_t, std::vector<const NgsimRow*>> tracks;
   std::int64_t last_frame = 0;
   for (const NgsimRow& r : g.table.rows) {

@@ -83,10 +83,18 @@ Pending DrawVehicle(const ScenarioSpec& spec, const DriverPopulation& population
   Pending p;
   p.arrival_t = t;
   const double u = unit(rng);
+  // Trucks keep out of lane 1 (HOV / passing), so the other entries carry lane 1's share too:
+  // truck_share is of all vehicles, as the recordings count it.
+  const double lane_flow = spec.mainline_inflow;
+  const double all_flow = spec.road.main_lanes * lane_flow + spec.onramp_inflow;
+  const double truck_flow = all_flow - lane_flow;
+  const double truck_p = truck_flow > 0 ? std::min(1.0 - spec.motorcycle_share,
+                                                   spec.truck_share * all_flow / truck_flow)
+                                        : 0.0;
   if (u < spec.motorcycle_share) {
     p.vehicle_class = VehicleClass::kMotorcycle;
-  } else if (u < spec.motorcycle_share + spec.truck_share && entry.lane != 1) {
-    p.vehicle_class = VehicleClass::kTruck;  // trucks keep out of lane 1 (HOV / passing)
+  } else if (u < spec.motorcycle_share + truck_p && entry.lane != 1) {
+    p.vehicle_class = VehicleClass::kTruck;
   }
   switch (p.vehicle_class) {
     case VehicleClass::kMotorcycle:
