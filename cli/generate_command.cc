@@ -30,9 +30,9 @@ std::string ScenarioList() {
 
 // The calibrated population when it has been produced, else the literature defaults; the
 // choice is announced so that an uncalibrated run is never mistaken for a calibrated one.
-DriverPopulation ChoosePopulation(const ParsedArgs& args) {
+DriverPopulation ChoosePopulation(const ParsedArgs& args, const ScenarioSpec& scenario) {
   if (args.Has("--population")) return LoadPopulation(args.Get("--population"));
-  const std::string calibrated = MPDM_POPULATION_FILE;
+  const std::string calibrated = std::string(MPDM_POPULATION_DIR) + "/" + scenario.population;
   if (std::filesystem::exists(calibrated)) {
     std::fprintf(stderr, "population: %s\n", calibrated.c_str());
     return LoadPopulation(calibrated);
@@ -134,7 +134,7 @@ int RunGenerate(const ParsedArgs& args) {
   options.seed = static_cast<std::uint64_t>(seed);
   options.warmup_s = args.GetDouble("--warmup");
   if (!(options.warmup_s >= 0)) throw UsageError("--warmup must be >= 0");
-  options.population = ChoosePopulation(args);
+  options.population = ChoosePopulation(args, scenario);
   const std::string out_path = args.Get("--out");
 
   GeneratedTraffic traffic;
@@ -171,8 +171,11 @@ void RegisterGenerateCommand(Registry& registry) {
            "Local_Y at the front centre, measurement noise on Local_X/Local_Y). The\n"
            "warm-up is simulated but not written. The same seed gives the same file.\n"
            "\n"
-           "The population defaults to the calibrated traffic/data/population.json when\n"
-           "it exists, else to literature defaults (with a note on stderr).\n"
+           "The population defaults to the calibrated one of the scenario's site when it\n"
+           "exists (traffic/data/population.json, fitted to NGSIM, for us101-* and i80-*;\n"
+           "traffic/data/population_highd.json, fitted to highD, for highd-*), else to\n"
+           "literature defaults (with a note on stderr). A population fitted to highD\n"
+           "carries highD's terms: non-commercial research use only.\n"
            "\n"
            "Scenarios:\n" +
            ScenarioList(),

@@ -9,10 +9,11 @@ mpdm_add_library(traffic
     src/traffic_simulation.cc
     src/generator.cc
   DEPS mpdm::policies mpdm::common nlohmann_json::nlohmann_json)
-# The calibrated population of the source tree, for the tools and tests built here (not part of
-# the installed interface: an installed consumer passes its own file to LoadPopulation).
+# The calibrated populations of the source tree (ScenarioSpec::population names one), for the
+# tools and tests built here (not part of the installed interface: an installed consumer passes
+# its own file to LoadPopulation).
 target_compile_definitions(mpdm_traffic PUBLIC
-  $<BUILD_INTERFACE:MPDM_POPULATION_FILE="${CMAKE_CURRENT_SOURCE_DIR}/data/population.json">)
+  $<BUILD_INTERFACE:MPDM_POPULATION_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data">)
 
 mpdm_add_test(traffic_population_test
   SOURCES src/driver_population_test.cc

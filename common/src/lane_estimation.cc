@@ -14,6 +14,7 @@ const std::vector<LocationProfile>& Profiles() {
   static const std::vector<LocationProfile> profiles = {
       {"us-101", 5, {{6, LaneKind::kAuxiliary}, {7, LaneKind::kOnRamp}, {8, LaneKind::kOffRamp}}},
       {"i-80", 6, {{7, LaneKind::kOnRamp}}},
+      {"highd", 3, {}},  // the generator's highD-like scenarios (highd-sim); no ramps
   };
   return profiles;
 }

@@ -161,6 +161,7 @@ nlohmann::json ToJson(const DriverPopulation& p) {
           {"safe_braking", p.safe_braking},
           {"min_lead_gap_m", DistributionJson(p.min_lead_gap_m)},
           {"min_lag_gap_m", DistributionJson(p.min_lag_gap_m)},
+          {"truck_speed_factor", p.truck_speed_factor},
           {"lane_change_duration_s", DistributionJson(p.lane_change_duration_s)},
           {"wander_amplitude_m", p.wander_amplitude_m},
           {"wander_period_s", p.wander_period_s},
@@ -184,6 +185,10 @@ DriverPopulation PopulationFromJson(const nlohmann::json& j) {
   p.safe_braking = Number(j, "safe_braking");
   p.min_lead_gap_m = DistributionFrom(j, "min_lead_gap_m");
   p.min_lag_gap_m = DistributionFrom(j, "min_lag_gap_m");
+  if (j.contains("truck_speed_factor")) p.truck_speed_factor = Number(j, "truck_speed_factor");
+  if (!(p.truck_speed_factor > 0 && p.truck_speed_factor <= 1.5)) {
+    throw InputError("population: key 'truck_speed_factor' must be in (0, 1.5]");
+  }
   p.lane_change_duration_s = DistributionFrom(j, "lane_change_duration_s");
   p.wander_amplitude_m = Number(j, "wander_amplitude_m");
   p.wander_period_s = Number(j, "wander_period_s");

@@ -90,6 +90,7 @@ DriverPopulation NonDefaultPopulation() {
   p.safe_braking = 3.5;
   p.min_lead_gap_m = Distribution::LogNormal(2.1, 1.4, 0.5, 8.6);
   p.min_lag_gap_m = Distribution::LogNormal(4.1, 2.1, 1.4, 12.5);
+  p.truck_speed_factor = 0.71;
   p.lane_change_duration_s = Distribution::Normal(4.8, 2.5, 2.0, 10.6);
   p.wander_amplitude_m = 0.2;
   p.wander_period_s = 10.0;
@@ -120,6 +121,7 @@ void ExpectSame(const DriverPopulation& a, const DriverPopulation& b) {
   EXPECT_EQ(a.safe_braking, b.safe_braking);
   ExpectSame(a.min_lead_gap_m, b.min_lead_gap_m);
   ExpectSame(a.min_lag_gap_m, b.min_lag_gap_m);
+  EXPECT_EQ(a.truck_speed_factor, b.truck_speed_factor);
   ExpectSame(a.lane_change_duration_s, b.lane_change_duration_s);
   EXPECT_EQ(a.wander_amplitude_m, b.wander_amplitude_m);
   EXPECT_EQ(a.wander_period_s, b.wander_period_s);
@@ -155,6 +157,12 @@ TEST(PopulationJsonTest, MissingKeyIsNamed) {
   }
   j = ToJson(NonDefaultPopulation());
   j.erase("noise_lateral_m");
+  EXPECT_THROW(PopulationFromJson(j), InputError);
+  // truck_speed_factor came later: files without it keep the former constant.
+  j = ToJson(NonDefaultPopulation());
+  j.erase("truck_speed_factor");
+  EXPECT_EQ(PopulationFromJson(j).truck_speed_factor, 0.92);
+  j["truck_speed_factor"] = 0.0;
   EXPECT_THROW(PopulationFromJson(j), InputError);
 }
 

@@ -287,7 +287,7 @@ HumanDriverParams DrawHumanDriverParams(const DriverPopulation& population, doub
 
   switch (vehicle_class) {
     case VehicleClass::kTruck:
-      factor *= 0.92;
+      factor *= population.truck_speed_factor;
       idm.T *= 1.2;
       idm.s0 += 1.0;
       idm.a *= 0.6;

@@ -44,6 +44,48 @@ ScenarioSpec I80Base() {
   return s;
 }
 
+// highD (German A-roads near Cologne, drone-recorded): one driving direction of three main lanes
+// of 3.75 m (the recordings' markings are 3.65-4.08 m apart), straight, over the 420 m the drone
+// sees; no ramps. Trucks (a fifth of the vehicles there) keep to the two right lanes.
+ScenarioSpec HighDBase() {
+  ScenarioSpec s;
+  s.location = "highd-sim";
+  s.direction = 2;  // highD's drivingDirection 2 (towards +x); NGSIM's code for northbound
+  s.road.location = s.location;
+  s.road.main_lanes = 3;
+  s.road.lane_width = 3.75;
+  s.road.length = 420.0;
+  s.population = "population_highd.json";
+  return s;
+}
+
+// The highD demand levels, from the recordings (flow per lane and direction, truck share):
+// free as recording 06 (690 veh/h/lane, 27 % trucks), dense as 30 and 36 (950-1,260 veh/h/lane,
+// 17-25 % trucks), congested as 26 (1,200-1,700 veh/h/lane at 14-22 m/s, 16 % trucks).
+// free_flow_speed is the median free speed of highD's cars fitted by `mpdm calibrate`
+// (docs/calibration-highd.md), which the highD population's desired_speed_factor is relative to.
+ScenarioSpec WithHighDDemand(ScenarioSpec s, const std::string& level) {
+  s.free_flow_speed = 32.1;
+  s.motorcycle_share = 0.0;
+  if (level == "free") {
+    s.mainline_inflow = 700.0;
+    s.truck_share = 0.27;
+  } else if (level == "dense") {
+    s.mainline_inflow = 1150.0;
+    s.truck_share = 0.21;
+  } else {
+    s.mainline_inflow = 1500.0;
+    s.truck_share = 0.16;
+    s.bottleneck = BottleneckSpec{.s_begin = s.road.length - 80.0,
+                                  .s_end = s.road.length,
+                                  .speed = 15.0,
+                                  .wave_amplitude = 6.0,
+                                  .wave_period_s = 90.0,
+                                  .approach = 150.0};
+  }
+  return s;
+}
+
 // The three demand levels. free_flow_speed is the mean DESIRED speed; IDM drivers cruise below
 // it at these densities (the (v/v0)^4 term), so it sits above the target mean speeds: free flow
 // about 27 m/s, dense about 19 m/s. Dense demand is close to the capacity the default
@@ -86,13 +128,16 @@ ScenarioSpec Build(const std::string& name) {
   if (site == "us101") {
     s = WithDemand(Us101Base(), level, 1.0);
     s.exit_fraction = level == "free" ? 0.08 : level == "dense" ? 0.10 : 0.12;
+  } else if (site == "highd") {
+    s = WithHighDDemand(HighDBase(), level);
   } else {
     s = WithDemand(I80Base(), level, 0.9);
     s.exit_fraction = 0.0;
   }
   s.name = name;
-  const std::string site_text = site == "us101" ? "US-101-like 5 lanes + ramps, 640 m"
-                                                : "I-80-like 6 lanes + ending on-ramp, 500 m";
+  const std::string site_text = site == "us101"   ? "US-101-like 5 lanes + ramps, 640 m"
+                                : site == "highd" ? "highD-like 3 lanes, straight, 420 m"
+                                                  : "I-80-like 6 lanes + ending on-ramp, 500 m";
   std::ostringstream d;
   d << site_text << ": ";
   if (level == "free") d << "free flow, ";
@@ -156,7 +201,8 @@ void Validate(const ScenarioSpec& s) {
 }
 
 std::vector<std::string> ScenarioNames() {
-  return {"us101-free", "us101-dense", "us101-congested", "i80-free", "i80-dense", "i80-congested"};
+  return {"us101-free",    "us101-dense", "us101-congested", "i80-free",       "i80-dense",
+          "i80-congested", "highd-free",  "highd-dense",     "highd-congested"};
 }
 
 ScenarioSpec MakeScenario(const std::string& name) {

@@ -29,7 +29,7 @@ TEST(ScenarioTest, EveryScenarioValidatesAndBuildsItsRoad) {
       ASSERT_TRUE(road.IsMain(id));
       EXPECT_DOUBLE_EQ(road.lane(id).s_begin, 0.0);
       EXPECT_DOUBLE_EQ(road.lane(id).s_end, s.road.length);
-      EXPECT_DOUBLE_EQ(road.lane(id).width(100.0), 3.66);
+      EXPECT_DOUBLE_EQ(road.lane(id).width(100.0), s.road.lane_width);
     }
   }
 }
@@ -79,6 +79,21 @@ TEST(ScenarioTest, I80HasSixMainLanesAndAnEndingOnRamp) {
     EXPECT_EQ(road.RightOf(6, road.lane(7).s_end + 10.0), std::nullopt);
     EXPECT_EQ(s.exit_fraction, 0.0);
   }
+}
+
+TEST(ScenarioTest, HighDIsThreeStraightLanesWithTrucksAndItsOwnPopulation) {
+  for (const char* name : {"highd-free", "highd-dense", "highd-congested"}) {
+    SCOPED_TRACE(name);
+    const ScenarioSpec s = MakeScenario(name);
+    const Road road = Road::FromSpec(s.road);
+    EXPECT_EQ(road.lanes().size(), 3u);  // main lanes only: no ramps
+    EXPECT_DOUBLE_EQ(s.road.length, 420.0);
+    EXPECT_DOUBLE_EQ(s.road.curvature, 0.0);
+    EXPECT_EQ(s.population, "population_highd.json");
+    EXPECT_GE(s.truck_share, 0.15);  // highD's recordings: 15-27 %
+    EXPECT_EQ(s.exit_fraction, 0.0);
+  }
+  EXPECT_EQ(MakeScenario("us101-free").population, "population.json");
 }
 
 TEST(ScenarioTest, DemandGrowsFromFreeToCongestedAndOnlyCongestedHasTheBottleneck) {

@@ -35,7 +35,7 @@ struct LocationProfile {
 };
 
 // Known NGSIM freeway sites ("us-101", "i-80"), also under the "-sim" suffix the traffic
-// generator gives its imitations of them; nullptr for others.
+// generator gives its imitations of them, and the generator's "highd-sim"; nullptr for others.
 const LocationProfile* FindLocationProfile(const std::string& location);
 
 // One observed vehicle centre in the road frame (x along, y left), with the file's Lane_ID

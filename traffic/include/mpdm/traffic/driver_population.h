@@ -43,6 +43,9 @@ struct DriverPopulation {
   // only when both are at least its own minimum.
   Distribution min_lead_gap_m = Distribution::LogNormal(6.0, 4.0, 1.0, 40.0);
   Distribution min_lag_gap_m = Distribution::LogNormal(8.0, 5.0, 1.0, 50.0);
+  // Trucks' desired speed relative to a car's with the same factor (highD: the ratio of the
+  // median free speeds of trucks and cars). Optional in the JSON file (default 0.92).
+  double truck_speed_factor = 0.92;
   // Lane-change execution.
   Distribution lane_change_duration_s = Distribution::Normal(4.5, 1.2, 2.5, 8.0);
   // In-lane lateral wander (sinusoid-like, m and s) and NGSIM-like measurement noise (m).

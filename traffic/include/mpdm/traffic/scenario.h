@@ -10,6 +10,9 @@
 //                                 lane 5, so ramp vehicles flow 7 -> 6 and exits take 6 -> 8).
 //   i80-{free,dense,congested}    I-80-like: 6 main lanes over 500 m; an on-ramp lane 7 at the
 //                                 start that ends, so its vehicles must merge left.
+//   highd-{free,dense,congested}  highD-like: one direction of 3 main lanes of 3.75 m over 420 m,
+//                                 straight, a fifth of the vehicles trucks; for the population
+//                                 fitted to highD (traffic/data/population_highd.json).
 
 #include <optional>
 #include <string>
@@ -35,7 +38,7 @@ struct BottleneckSpec {
 struct ScenarioSpec {
   std::string name;               // "us101-dense"
   std::string description;        // one line, for `mpdm generate --list`
-  std::string location;           // NGSIM Location written to the table: "us-101-sim" or "i-80-sim"
+  std::string location;           // NGSIM Location written to the table: "us-101-sim", ...
   int direction = 0;              // NGSIM Direction code (1 EB, 2 NB, 3 WB, 4 SB)
   SyntheticRoadSpec road;         // road.location equals `location`
   double free_flow_speed = 28.0;  // m/s: the mean desired speed of cars
@@ -48,6 +51,8 @@ struct ScenarioSpec {
   // exponential process, the usual model of freeway headways.
   double min_headway_s = 0.8;
   std::optional<BottleneckSpec> bottleneck;
+  // The calibrated population file (in traffic/data) fitted to this scenario's kind of traffic.
+  std::string population = "population.json";
 };
 
 // Throws InputError naming the field and the scenario on an inconsistent spec (non-positive
