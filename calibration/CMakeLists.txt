@@ -11,6 +11,7 @@ mpdm_add_library(calibration
     src/fits.cc
     src/recorded_traffic.cc
     src/calibration.cc
+    src/highd_calibration.cc
     src/validation.cc
     src/report.cc
   DEPS mpdm::traffic mpdm::common nlohmann_json::nlohmann_json
@@ -21,6 +22,6 @@ target_compile_definitions(mpdm_calibration PRIVATE
 
 mpdm_add_test(calibration_test
   SOURCES src/car_following_data_test.cc src/fits_test.cc src/data_sources_test.cc
-          src/recorded_traffic_test.cc
+          src/recorded_traffic_test.cc src/highd_calibration_test.cc
           src/validation_test.cc
   DEPS mpdm::calibration)

@@ -13,6 +13,7 @@
 #include "command.h"
 #include "mpdm/calibration/calibration.h"
 #include "mpdm/calibration/data_sources.h"
+#include "mpdm/calibration/highd_calibration.h"
 #include "mpdm/calibration/report.h"
 #include "mpdm/calibration/validation.h"
 #include "mpdm/common/error.h"
@@ -139,6 +140,43 @@ nlohmann::json ReportJson(const CalibrationResult& r, const ValidationResult* v)
   return j;
 }
 
+nlohmann::json HighDJson(const HighDCalibrationResult& r, const ValidationResult& v) {
+  const HighDCalibrationReport& c = r.report;
+  nlohmann::json stats = nlohmann::json::array();
+  for (const ComparedStatistic& s : v.statistics) {
+    stats.push_back({{"name", s.name},
+                     {"real_median", s.real.median},
+                     {"generated_median", s.generated.median},
+                     {"ks_d", s.ks.d}});
+  }
+  return {{"population", ToJson(r.population)},
+          {"reference_speed_mps", r.reference_speed_mps},
+          {"idm", {{"kept", c.idm.kept}, {"T", ParameterJson(c.idm.T)}}},
+          {"free_speed",
+           {{"cars", SummaryJson(c.free_speed.car_mps)},
+            {"trucks", SummaryJson(c.free_speed.truck_mps)},
+            {"truck_share", c.free_speed.truck_share},
+            {"correction", c.free_speed.correction}}},
+          {"critical_gaps",
+           {{"drivers", c.critical_gaps.drivers},
+            {"inconsistent", c.critical_gaps.inconsistent},
+            {"lead_median_m", c.critical_gaps.lead_median()},
+            {"lead_sigma", c.critical_gaps.params.lead_sigma},
+            {"lag_median_m", c.critical_gaps.lag_median()},
+            {"lag_sigma", c.critical_gaps.params.lag_sigma}}},
+          {"wander",
+           {{"phi", c.wander.phi},
+            {"dt", c.wander.dt},
+            {"sigma_e", c.wander.sigma_e},
+            {"stationary_sd_m", c.wander.StationarySd()}}},
+          {"lane_change_duration_s", SummaryJson(c.lane_changes.duration_s)},
+          {"validation",
+           {{"generated", v.generated_description},
+            {"statistics", stats},
+            {"real_lane_changes_per_vehicle_km", v.real_lane_changes_per_vehicle_km},
+            {"generated_lane_changes_per_vehicle_km", v.generated_lane_changes_per_vehicle_km}}}};
+}
+
 void PrintReport(const CalibrationResult& r, const ValidationResult* v) {
   const CalibrationReport& c = r.report;
   std::printf(
@@ -168,6 +206,34 @@ void PrintReport(const CalibrationResult& r, const ValidationResult* v) {
   }
 }
 
+void PrintHighDReport(const HighDCalibrationResult& r) {
+  const HighDCalibrationReport& c = r.report;
+  std::printf(
+      "highD IDM   %zu of %zu fitted episodes kept; RMSE gap median %.2f m; identified medians "
+      "T %.2f s, s0 %.2f m, a %.2f, b %.2f m/s^2\n",
+      c.idm.kept, c.idm.episodes_fitted, c.idm.rmse_gap_m.median, c.idm.T.median, c.idm.s0.median,
+      c.idm.a.median, c.idm.b.median);
+  std::printf(
+      "highD speed free cars median %.1f m/s (n %zu), trucks %.1f m/s (n %zu); trucks %.1f %%\n",
+      c.free_speed.car_mps.median, c.free_speed.car_mps.n, c.free_speed.truck_mps.median,
+      c.free_speed.truck_mps.n, 100 * c.free_speed.truck_share);
+  std::printf(
+      "highD gaps  %zu drivers (%zu with rejected gaps, %zu inconsistent, %zu alongside): critical "
+      "lead median "
+      "%.1f m (sigma %.2f), lag %.1f m (sigma %.2f); accepted alone: lead %.1f m, lag %.1f m\n",
+      c.critical_gaps.drivers, c.critical_gaps.with_rejected, c.critical_gaps.inconsistent,
+      c.critical_gaps.non_positive, c.critical_gaps.lead_median(),
+      c.critical_gaps.params.lead_sigma, c.critical_gaps.lag_median(),
+      c.critical_gaps.params.lag_sigma, c.accepted_lead.Median(), c.accepted_lag.Median());
+  std::printf("highD lc    %zu of %zu crossings fitted; duration median %.2f s\n",
+              c.lane_changes.accepted, c.lane_changes.crossings, c.lane_changes.duration_s.median);
+  std::printf(
+      "highD wander AR(1) phi %.3f at %.1f s, sigma_e %.3f m: sd %.3f m, correlation time %.1f s "
+      "(%zu stretches)\n",
+      c.wander.phi, c.wander.dt, c.wander.sigma_e, c.wander.StationarySd(),
+      c.wander.CorrelationTimeS(), c.wander.series);
+}
+
 int RunCalibrate(const ParsedArgs& args) {
   const std::string data_dir = args.Has("--data-dir") ? args.Get("--data-dir") : DefaultDataDir();
   if (!std::filesystem::is_directory(data_dir)) {
@@ -175,19 +241,17 @@ int RunCalibrate(const ParsedArgs& args) {
                      "' not found (give --data-dir or set MPDM_DATA_DIR)");
   }
   const bool validate = args.Has("--validate-scenario");
-  if (!validate && (args.Has("--validate-minutes") || args.Has("--seed"))) {
-    throw UsageError("--validate-minutes and --seed need --validate-scenario");
-  }
-  ScenarioSpec scenario;
+  // Both validations (NGSIM with --validate-scenario, highD always) run this long and seeded so.
   GeneratorOptions generator;
-  if (validate) {
-    scenario = MakeScenario(args.Get("--validate-scenario"));  // fail early on a bad name
-    generator.minutes = args.GetDouble("--validate-minutes");
-    if (!(generator.minutes > 0)) throw UsageError("--validate-minutes must be positive");
-    const long seed = args.GetInt("--seed");
-    if (seed < 0) throw UsageError("--seed must be >= 0");
-    generator.seed = static_cast<std::uint64_t>(seed);
-  }
+  generator.minutes = args.GetDouble("--validate-minutes");
+  if (!(generator.minutes > 0)) throw UsageError("--validate-minutes must be positive");
+  const long seed = args.GetInt("--seed");
+  if (seed < 0) throw UsageError("--seed must be >= 0");
+  generator.seed = static_cast<std::uint64_t>(seed);
+  // Fail early on a bad name.
+  const ScenarioSpec scenario =
+      validate ? MakeScenario(args.Get("--validate-scenario")) : ScenarioSpec{};
+  const ScenarioSpec highd_scenario = MakeScenario(args.Get("--validate-highd-scenario"));
 
   const std::string sources_file =
       args.Has("--sources") ? args.Get("--sources") : DefaultCalibrationSourcesFile();
@@ -198,6 +262,38 @@ int RunCalibrate(const ParsedArgs& args) {
   {
     StageProgress stages;
     result = Calibrate(data_dir, sources, std::ref(stages));
+  }
+
+  HighDCalibrationResult highd;
+  const bool with_highd = !sources.highd.fit.empty();
+  ValidationResult highd_validation, highd_baseline;
+  if (with_highd) {
+    {
+      StageProgress stages;
+      highd = CalibrateHighD(data_dir, sources, std::ref(stages));
+    }
+    // The held-out recordings against the highD-like scenario, driven by the new population
+    // and, for comparison, by the NGSIM one fitted above (what the generator had before).
+    GeneratorOptions g = generator;
+    const auto samples_of = [&](const DriverPopulation& population, const std::string& label) {
+      g.population = population;
+      const GeneratedTraffic traffic = GenerateTraffic(highd_scenario, g);
+      const std::vector<Recording> recordings = BuildRecordings(traffic.table);
+      TrafficSamples t = TrafficSamplesFromRecordings(recordings);
+      char description[200];
+      std::snprintf(description, sizeof(description),
+                    "scenario %s, %.1f recorded minutes, seed %llu, %s",
+                    highd_scenario.name.c_str(), g.minutes, static_cast<unsigned long long>(g.seed),
+                    label.c_str());
+      t.description = description;
+      return t;
+    };
+    std::fprintf(stderr, "validating %s against the held-out highD recordings\n",
+                 highd_scenario.name.c_str());
+    highd_validation =
+        Validate(highd.validation_samples, samples_of(highd.population, "highD population"));
+    highd_baseline =
+        Validate(highd.validation_samples, samples_of(result.population, "NGSIM population"));
   }
 
   ValidationResult validation;
@@ -230,20 +326,38 @@ int RunCalibrate(const ParsedArgs& args) {
   if (args.Has("--data-dir")) command += " --data-dir " + data_dir;
   if (args.Has("--sources")) command += " --sources " + sources_file;
   command += " --out-population " + population_path + " --out-doc " + doc_path;
-  if (validate) {
-    command += " --validate-scenario " + scenario.name + " --validate-minutes " +
-               args.Get("--validate-minutes") + " --seed " + args.Get("--seed");
+  if (with_highd) {
+    command += " --out-highd-population " + args.Get("--out-highd-population") +
+               " --out-highd-doc " + args.Get("--out-highd-doc") + " --validate-highd-scenario " +
+               args.Get("--validate-highd-scenario");
+  }
+  if (validate) command += " --validate-scenario " + scenario.name;
+  if (validate || with_highd) {
+    command +=
+        " --validate-minutes " + args.Get("--validate-minutes") + " --seed " + args.Get("--seed");
   }
   result.report.command_line = command;
   EnsureParent(population_path);
   SavePopulation(result.population, population_path);
+  if (with_highd) {
+    const std::string highd_population = args.Get("--out-highd-population");
+    const std::string highd_doc = args.Get("--out-highd-doc");
+    highd.report.command_line = command;
+    EnsureParent(highd_population);
+    SavePopulation(highd.population, highd_population);
+    WriteText(highd_doc, HighDCalibrationMarkdown(highd, &highd_validation, &highd_baseline));
+    std::fprintf(stderr, "wrote %s and %s\n", highd_population.c_str(), highd_doc.c_str());
+  }
   WriteText(doc_path, CalibrationMarkdown(result, v));
   std::fprintf(stderr, "wrote %s and %s\n", population_path.c_str(), doc_path.c_str());
 
   if (args.Has("--json")) {
-    std::cout << ReportJson(result, v).dump(2) << "\n";
+    nlohmann::json j = ReportJson(result, v);
+    if (with_highd) j["highd"] = HighDJson(highd, highd_validation);
+    std::cout << j.dump(2) << "\n";
   } else {
     PrintReport(result, v);
+    if (with_highd) PrintHighDReport(highd);
   }
   return 0;
 }
@@ -253,7 +367,7 @@ int RunCalibrate(const ParsedArgs& args) {
 void RegisterCalibrateCommand(Registry& registry) {
   registry.Add(
       {.path = {"calibrate"},
-       .summary = "fit the driver population to the real NGSIM pieces and document it",
+       .summary = "fit the driver populations to real NGSIM and highD traffic and document them",
        .description =
            "Fits the driver population to the real NGSIM pieces in the data directory: IDM\n"
            "per car-following episode (I-80 per-lane files, US-101 subset tracks), the\n"
@@ -263,11 +377,19 @@ void RegisterCalibrateCommand(Registry& registry) {
            "markdown. With --validate-scenario, also generates that scenario with the new\n"
            "population and compares its statistics with the real ones (KS distance).\n"
            "\n"
+           "When the sources file names highD recordings (calibration/data/sources.json\n"
+           "does), also fits a second population to them: IDM with the real leader, desired\n"
+           "speeds of free drivers, trucks, critical gaps from accepted and rejected gaps\n"
+           "(Troutbeck), lane-change profile, AR(1) wander, lane-change rates. It is\n"
+           "validated by generating --validate-highd-scenario and comparing it with the\n"
+           "held-out recordings, beside the same scenario with the NGSIM population.\n"
+           "highD is for non-commercial research use only, and so is that population.\n"
+           "\n"
            "The data directory defaults to $MPDM_DATA_DIR, else ../shared/data; output\n"
            "paths are relative to the working directory (run from the repository root).",
        .options = {{.name = "--data-dir",
                     .value_name = "DIR",
-                    .help = "the real NGSIM pieces (ngsim/, ngsim_raw/, ...)",
+                    .help = "the real data (ngsim/, ngsim_raw/, highd/, ...)",
                     .default_value = "$MPDM_DATA_DIR or ../shared/data"},
                    {.name = "--sources",
                     .value_name = "FILE.json",
@@ -281,6 +403,18 @@ void RegisterCalibrateCommand(Registry& registry) {
                     .value_name = "FILE.md",
                     .help = "documentation output",
                     .default_value = "docs/calibration.md"},
+                   {.name = "--out-highd-population",
+                    .value_name = "FILE.json",
+                    .help = "population fitted to highD (when the sources name highD recordings)",
+                    .default_value = "traffic/data/population_highd.json"},
+                   {.name = "--out-highd-doc",
+                    .value_name = "FILE.md",
+                    .help = "documentation of the highD fits and validation",
+                    .default_value = "docs/calibration-highd.md"},
+                   {.name = "--validate-highd-scenario",
+                    .value_name = "NAME",
+                    .help = "the scenario validated against the held-out highD recordings",
+                    .default_value = "highd-free"},
                    {.name = "--validate-scenario",
                     .value_name = "NAME",
                     .help = "generate this scenario (see 'mpdm generate --list') and validate"},

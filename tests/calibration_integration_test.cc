@@ -1,5 +1,5 @@
-// The calibration on the real NGSIM pieces: the files parse with the counts their SOURCE.md
-// documents, and the fitted population is physically plausible.
+// The calibrations on the real NGSIM pieces and highD recordings: the files parse with the
+// counts their SOURCE.md documents, and the fitted populations are physically plausible.
 #include <algorithm>
 #include <set>
 
@@ -7,6 +7,7 @@
 
 #include "mpdm/calibration/calibration.h"
 #include "mpdm/calibration/car_following_data.h"
+#include "mpdm/calibration/highd_calibration.h"
 #include "mpdm/calibration/report.h"
 #include "mpdm/common/ngsim.h"
 #include "test_data.h"
@@ -131,6 +132,48 @@ TEST(CalibrationTest, FittedPopulationIsPlausible) {
   const std::string md = CalibrationMarkdown(r, nullptr);
   EXPECT_NE(md.find("## Car following: IDM"), std::string::npos);
   EXPECT_EQ(md.find("## Validation"), std::string::npos);
+}
+
+TEST(CalibrationTest, HighDPopulationIsPlausibleAndTheHeldOutRecordingStaysOut) {
+  MPDM_REQUIRE_DATA(probe, "highd/01_tracks.csv.gz");
+  HighDCalibrationOptions options;
+  options.idm.max_episodes = 200;  // a seeded subset keeps the test short
+  options.speed_scenario_minutes = 3;
+  const HighDCalibrationResult r =
+      CalibrateHighD(::mpdm::testing::DataDir().string(),
+                     LoadCalibrationSources(DefaultCalibrationSourcesFile()), {}, options);
+  const HighDCalibrationReport& c = r.report;
+  // SOURCE.md: 9,801 vehicles over the five recordings, 1,368 of them in recording 06.
+  std::size_t fit_tracks = 0, validation_tracks = 0;
+  for (const HighDRecordingCount& n : c.recordings) {
+    (n.role == "fit" ? fit_tracks : validation_tracks) += n.tracks;
+    EXPECT_NE(n.role == "fit", n.file == "highd/06_tracks.csv.gz") << n.file;
+  }
+  EXPECT_EQ(fit_tracks, 9801u - 1368u);
+  EXPECT_EQ(validation_tracks, 1368u);
+  EXPECT_GT(c.idm.kept, 150u);
+  EXPECT_GT(c.idm.T.median, 0.5);
+  EXPECT_LT(c.idm.T.median, 2.0);
+  // German motorways: cars free at 25-40 m/s, trucks at about 80-90 km/h.
+  EXPECT_GT(c.free_speed.car_mps.median, 25.0);
+  EXPECT_LT(c.free_speed.car_mps.median, 40.0);
+  EXPECT_GT(c.free_speed.truck_mps.median, 21.0);
+  EXPECT_LT(c.free_speed.truck_mps.median, 26.0);
+  EXPECT_NEAR(c.free_speed.truck_share, 0.2, 0.05);
+  // Critical gaps exist and lie below the accepted ones.
+  EXPECT_GT(c.critical_gaps.drivers, 400u);
+  EXPECT_GT(c.critical_gaps.with_rejected, 100u);
+  EXPECT_LT(c.critical_gaps.lag_median(), c.accepted_lag.Median());
+  EXPECT_GT(c.critical_gaps.lag_median(), 1.0);
+  EXPECT_GT(c.lane_changes.accepted, 400u);
+  EXPECT_GT(c.lane_changes.duration_s.median, 3.0);
+  EXPECT_LT(c.lane_changes.duration_s.median, 9.0);
+  EXPECT_GT(c.wander.StationarySd(), 0.05);
+  EXPECT_LT(c.wander.StationarySd(), 0.5);
+  EXPECT_GT(r.validation_samples.speed_mps.size(), 100000u);
+  EXPECT_NE(r.population.provenance.find("non-commercial"), std::string::npos);
+  const std::string md = HighDCalibrationMarkdown(r, nullptr, nullptr);
+  EXPECT_NE(md.find("non-commercial research use only"), std::string::npos);
 }
 
 }  // namespace

@@ -47,19 +47,6 @@ IdmParameterFit FitParameter(const std::vector<double>& values, double lo, doubl
   return f;
 }
 
-// The population distribution of a parameter: its robust log-normal, truncated to the central
-// 90 % of the identified values (the extremes of short-episode fits are not drivers to copy).
-Distribution LogNormalOf(const IdmParameterFit& f) {
-  const double s2 = f.log_sigma * f.log_sigma;
-  const double mean = f.median * std::exp(0.5 * s2);
-  return Distribution::LogNormal(mean, mean * std::sqrt(std::expm1(s2)), f.lower, f.upper);
-}
-
-Distribution NormalOf(const std::vector<double>& v) {
-  const Summary s = Summarise(v);
-  return Distribution::Normal(s.mean, s.stddev, QuantileOf(v, 0.025), QuantileOf(v, 0.975));
-}
-
 std::string Join(const std::string& dir, const std::string& relative) {
   return (std::filesystem::path(dir) / relative).string();
 }
@@ -87,49 +74,57 @@ void Report(const CalibrationProgress& progress, std::string_view stage, std::si
 
 }  // namespace
 
-CalibrationResult Calibrate(const std::string& data_dir, const CalibrationSources& sources,
-                            const CalibrationProgress& progress,
-                            const CalibrationOptions& options) {
-  CalibrationResult result;
-  CalibrationReport& report = result.report;
-  report.data_dir = data_dir;
-  report.options = options;
-  TrafficSamples& real = result.real;
-  real.description = sources.description;
+Distribution LogNormalOf(const IdmParameterFit& f) {
+  const double s2 = f.log_sigma * f.log_sigma;
+  const double mean = f.median * std::exp(0.5 * s2);
+  return Distribution::LogNormal(mean, mean * std::sqrt(std::expm1(s2)), f.lower, f.upper);
+}
 
-  // --- Car-following episodes.
-  std::vector<CarFollowingEpisode> episodes;
-  const CarFollowingOptions cf_options;
-  std::size_t file_index = 0;
-  const std::size_t file_total = sources.car_following_dtw.size() + sources.us101_tracks.size();
-  for (const std::string& rel : sources.car_following_dtw) {
-    Report(progress, "reading car-following data", file_index++, file_total);
-    const DtwTable table = ReadDtwFile(Join(data_dir, rel));
-    std::vector<CarFollowingEpisode> e = DtwEpisodes(table, cf_options);
-    report.sources.push_back(
-        {rel, "car following (IDM fit)", table.rows.size(), table.vehicles, e.size()});
-    std::move(e.begin(), e.end(), std::back_inserter(episodes));
-  }
-  std::vector<NgsimTable> us101;
-  for (const std::string& rel : sources.us101_tracks) {
-    Report(progress, "reading car-following data", file_index++, file_total);
-    us101.push_back(ReadNgsimFile(Join(data_dir, rel)));
-    std::vector<CarFollowingEpisode> e = HeadwayEpisodes(us101.back(), cf_options);
-    report.sources.push_back({rel, "car following (IDM fit), leader from Space_Headway",
-                              us101.back().rows.size(), DistinctVehicles(us101.back()), e.size()});
-    std::move(e.begin(), e.end(), std::back_inserter(episodes));
-  }
-  Report(progress, "reading car-following data", file_total, file_total);
+Distribution NormalOf(const std::vector<double>& v) {
+  const Summary s = Summarise(v);
+  return Distribution::Normal(s.mean, s.stddev, QuantileOf(v, 0.025), QuantileOf(v, 0.975));
+}
 
-  // --- IDM fits on a seeded subset.
-  IdmPopulationFit& idm = report.idm;
+LaneChangePopulationFit SummariseLaneChanges(std::span<const LaneChangeObservation> observations) {
+  LaneChangePopulationFit lc;
+  std::map<std::string, std::size_t> rejections;
+  std::vector<double> duration, crossing_speed, peak_speed, peak_accel, shift, rmse;
+  for (const LaneChangeObservation& o : observations) {
+    ++lc.crossings;
+    if (!o.accepted) {
+      ++rejections[o.rejected_because];
+      continue;
+    }
+    ++lc.accepted;
+    (o.to_lane < o.from_lane ? lc.left : lc.right)++;
+    duration.push_back(o.fit.DurationS());
+    crossing_speed.push_back(o.lateral_speed_at_crossing_mps);
+    peak_speed.push_back(o.fit.PeakLateralSpeed());
+    peak_accel.push_back(o.fit.PeakLateralAccel());
+    shift.push_back(std::fabs(o.fit.dy));
+    rmse.push_back(o.fit.rmse_m);
+  }
+  lc.duration_s = Summarise(duration);
+  lc.lateral_speed_at_crossing_mps = Summarise(crossing_speed);
+  lc.peak_lateral_speed_mps = Summarise(peak_speed);
+  lc.peak_lateral_accel_mps2 = Summarise(peak_accel);
+  lc.shift_m = Summarise(shift);
+  lc.rmse_m = Summarise(rmse);
+  lc.rejections.assign(rejections.begin(), rejections.end());
+  return lc;
+}
+
+IdmPopulationFit FitIdmPopulation(const std::vector<CarFollowingEpisode>& episodes,
+                                  const IdmPopulationOptions& options,
+                                  const CalibrationProgress& progress) {
+  IdmPopulationFit idm;
   idm.episodes_available = episodes.size();
   std::vector<std::size_t> chosen(episodes.size());
   std::iota(chosen.begin(), chosen.end(), 0);
-  if (chosen.size() > options.max_idm_episodes) {
+  if (chosen.size() > options.max_episodes) {
     std::mt19937_64 rng(options.seed);
     std::shuffle(chosen.begin(), chosen.end(), rng);
-    chosen.resize(options.max_idm_episodes);
+    chosen.resize(options.max_episodes);
     std::sort(chosen.begin(), chosen.end());
   }
   idm.episodes_fitted = chosen.size();
@@ -186,11 +181,54 @@ CalibrationResult Calibrate(const std::string& data_dir, const CalibrationSource
   idm.rmse_gap_m = Summarise(rmse);
   idm.relative_error = Summarise(rel);
   idm.rmse_gap_all_m = Summarise(rmse_all);
+  return idm;
+}
+
+CalibrationResult Calibrate(const std::string& data_dir, const CalibrationSources& sources,
+                            const CalibrationProgress& progress,
+                            const CalibrationOptions& options) {
+  CalibrationResult result;
+  CalibrationReport& report = result.report;
+  report.data_dir = data_dir;
+  report.options = options;
+  TrafficSamples& real = result.real;
+  real.description = sources.description;
+
+  // --- Car-following episodes.
+  std::vector<CarFollowingEpisode> episodes;
+  const CarFollowingOptions cf_options;
+  std::size_t file_index = 0;
+  const std::size_t file_total = sources.car_following_dtw.size() + sources.us101_tracks.size();
+  for (const std::string& rel : sources.car_following_dtw) {
+    Report(progress, "reading car-following data", file_index++, file_total);
+    const DtwTable table = ReadDtwFile(Join(data_dir, rel));
+    std::vector<CarFollowingEpisode> e = DtwEpisodes(table, cf_options);
+    report.sources.push_back(
+        {rel, "car following (IDM fit)", table.rows.size(), table.vehicles, e.size()});
+    std::move(e.begin(), e.end(), std::back_inserter(episodes));
+  }
+  std::vector<NgsimTable> us101;
+  for (const std::string& rel : sources.us101_tracks) {
+    Report(progress, "reading car-following data", file_index++, file_total);
+    us101.push_back(ReadNgsimFile(Join(data_dir, rel)));
+    std::vector<CarFollowingEpisode> e = HeadwayEpisodes(us101.back(), cf_options);
+    report.sources.push_back({rel, "car following (IDM fit), leader from Space_Headway",
+                              us101.back().rows.size(), DistinctVehicles(us101.back()), e.size()});
+    std::move(e.begin(), e.end(), std::back_inserter(episodes));
+  }
+  Report(progress, "reading car-following data", file_total, file_total);
+
+  // --- IDM fits on a seeded subset.
+  IdmPopulationFit& idm = report.idm;
+  idm = FitIdmPopulation(episodes,
+                         {.idm = options.idm,
+                          .max_episodes = options.max_idm_episodes,
+                          .seed = options.seed,
+                          .max_relative_error = options.max_relative_error},
+                         progress);
 
   // --- Lane changes, speeds, headways of the US-101 tracks.
-  LaneChangePopulationFit& lc = report.lane_changes;
-  std::map<std::string, std::size_t> rejections;
-  std::vector<double> peak_speed, peak_accel, shift, lc_rmse;
+  std::vector<LaneChangeObservation> observations;
   for (std::size_t f = 0; f < us101.size(); ++f) {
     Report(progress, "fitting lane changes", f, us101.size());
     const NgsimTable& table = us101[f];
@@ -207,21 +245,12 @@ CalibrationResult Calibrate(const std::string& data_dir, const CalibrationSource
       for (const Track& t : rec.tracks) {
         real.vehicle_km += std::fabs(t.points.back().x - t.points.front().x) / 1000.0;
       }
-      for (const LaneChangeObservation& o :
-           AnalyseLaneChanges(rec, crossings, options.lane_change)) {
-        ++lc.crossings;
-        if (!o.accepted) {
-          ++rejections[o.rejected_because];
-          continue;
+      for (LaneChangeObservation& o : AnalyseLaneChanges(rec, crossings, options.lane_change)) {
+        if (o.accepted) {
+          real.lane_change_duration_s.push_back(o.fit.DurationS());
+          real.lateral_speed_at_crossing_mps.push_back(o.lateral_speed_at_crossing_mps);
         }
-        ++lc.accepted;
-        (o.to_lane < o.from_lane ? lc.left : lc.right)++;
-        real.lane_change_duration_s.push_back(o.fit.DurationS());
-        real.lateral_speed_at_crossing_mps.push_back(o.lateral_speed_at_crossing_mps);
-        peak_speed.push_back(o.fit.PeakLateralSpeed());
-        peak_accel.push_back(o.fit.PeakLateralAccel());
-        shift.push_back(std::fabs(o.fit.dy));
-        lc_rmse.push_back(o.fit.rmse_m);
+        observations.push_back(std::move(o));
       }
     }
     report.sources.push_back({sources.us101_tracks[f],
@@ -229,17 +258,12 @@ CalibrationResult Calibrate(const std::string& data_dir, const CalibrationSource
                               DistinctVehicles(table), crossings_here});
   }
   Report(progress, "fitting lane changes", us101.size(), us101.size());
+  LaneChangePopulationFit& lc = report.lane_changes;
+  lc = SummariseLaneChanges(observations);
   if (lc.accepted < 10) {
     throw InputError("calibration: only " + std::to_string(lc.accepted) +
                      " lane changes could be fitted");
   }
-  lc.duration_s = Summarise(real.lane_change_duration_s);
-  lc.lateral_speed_at_crossing_mps = Summarise(real.lateral_speed_at_crossing_mps);
-  lc.peak_lateral_speed_mps = Summarise(peak_speed);
-  lc.peak_lateral_accel_mps2 = Summarise(peak_accel);
-  lc.shift_m = Summarise(shift);
-  lc.rmse_m = Summarise(lc_rmse);
-  lc.rejections.assign(rejections.begin(), rejections.end());
   report.speed_mps = Summarise(real.speed_mps);
   report.time_headway_s = Summarise(real.time_headway_s);
 

@@ -34,20 +34,23 @@ CalibrationSources LoadCalibrationSources(const std::string& path) {
   } catch (const nlohmann::json::exception& e) {
     throw FileError(path, 0, std::string("not valid JSON: ") + e.what());
   }
-  const auto text = [&](const char* key) {
-    if (!j.contains(key) || !j.at(key).is_string() || j.at(key).get<std::string>().empty()) {
-      throw FileError(path, 0, std::string("'") + key + "' must be a non-empty string");
+  // `prefix` names the enclosing object in messages ("highd.").
+  const auto text = [&](const nlohmann::json& o, const std::string& key,
+                        const std::string& prefix = "") {
+    if (!o.contains(key) || !o.at(key).is_string() || o.at(key).get<std::string>().empty()) {
+      throw FileError(path, 0, "'" + prefix + key + "' must be a non-empty string");
     }
-    return j.at(key).get<std::string>();
+    return o.at(key).get<std::string>();
   };
-  const auto files = [&](const char* key) {
-    if (!j.contains(key) || !j.at(key).is_array() || j.at(key).empty()) {
-      throw FileError(path, 0, std::string("'") + key + "' must be a non-empty list of files");
+  const auto files = [&](const nlohmann::json& o, const std::string& key,
+                         const std::string& prefix = "") {
+    if (!o.contains(key) || !o.at(key).is_array() || o.at(key).empty()) {
+      throw FileError(path, 0, "'" + prefix + key + "' must be a non-empty list of files");
     }
     std::vector<std::string> out;
-    for (const nlohmann::json& f : j.at(key)) {
+    for (const nlohmann::json& f : o.at(key)) {
       if (!f.is_string() || f.get<std::string>().empty()) {
-        throw FileError(path, 0, std::string("'") + key + "' holds an entry that is not a file");
+        throw FileError(path, 0, "'" + prefix + key + "' holds an entry that is not a file");
       }
       out.push_back(f.get<std::string>());
     }
@@ -55,11 +58,19 @@ CalibrationSources LoadCalibrationSources(const std::string& path) {
   };
   if (!j.is_object()) throw FileError(path, 0, "expected a JSON object");
   CalibrationSources s;
-  s.description = text("description");
-  s.car_following_dtw = files("car_following_dtw");
-  s.us101_tracks = files("us101_tracks");
-  s.gap_features = text("gap_features");
-  s.raw_positions = text("raw_positions");
+  s.description = text(j, "description");
+  s.car_following_dtw = files(j, "car_following_dtw");
+  s.us101_tracks = files(j, "us101_tracks");
+  s.gap_features = text(j, "gap_features");
+  s.raw_positions = text(j, "raw_positions");
+  // The highD part is optional: a sources file without it calibrates NGSIM only.
+  if (j.contains("highd")) {
+    const nlohmann::json& h = j.at("highd");
+    if (!h.is_object()) throw FileError(path, 0, "'highd' must be an object");
+    s.highd.description = text(h, "description", "highd.");
+    s.highd.fit = files(h, "fit", "highd.");
+    s.highd.validation = files(h, "validation", "highd.");
+  }
   return s;
 }
 

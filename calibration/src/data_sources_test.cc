@@ -32,7 +32,30 @@ TEST(CalibrationSourcesTest, ReadsEveryRoleOfAHandWrittenFile) {
   EXPECT_EQ(s.us101_tracks, (std::vector<std::string>{"b/us101.csv"}));
   EXPECT_EQ(s.gap_features, "c/gaps.csv");
   EXPECT_EQ(s.raw_positions, "d/raw.csv");
+  EXPECT_TRUE(s.highd.fit.empty());  // the highD part is optional
   std::filesystem::remove(path);
+}
+
+TEST(CalibrationSourcesTest, TheHighDPartNamesFitAndValidationRecordingsApart) {
+  const std::string head = R"({"description": "x", "car_following_dtw": ["a.csv"],
+    "us101_tracks": ["b.csv"], "gap_features": "c.csv", "raw_positions": "d.csv", )";
+  const std::string path = Write("mpdm_sources_highd.json", head + R"("highd": {
+    "description": "h", "fit": ["highd/01_tracks.csv.gz", "highd/26_tracks.csv.gz"],
+    "validation": ["highd/06_tracks.csv.gz"]}})");
+  const CalibrationSources s = LoadCalibrationSources(path);
+  EXPECT_EQ(s.highd.description, "h");
+  EXPECT_EQ(s.highd.fit,
+            (std::vector<std::string>{"highd/01_tracks.csv.gz", "highd/26_tracks.csv.gz"}));
+  EXPECT_EQ(s.highd.validation, (std::vector<std::string>{"highd/06_tracks.csv.gz"}));
+  const std::string bad = Write("mpdm_sources_highd_bad.json",
+                                head + R"("highd": {"description": "h", "fit": ["a.csv"]}})");
+  try {
+    LoadCalibrationSources(bad);
+    FAIL() << "no error";
+  } catch (const FileError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("highd.validation"));
+  }
+  for (const std::string& p : {path, bad}) std::filesystem::remove(p);
 }
 
 TEST(CalibrationSourcesTest, AMissingOrMistypedRoleIsAnErrorNamingIt) {
@@ -60,6 +83,9 @@ TEST(CalibrationSourcesTest, TheShippedFileNamesEveryRole) {
   const CalibrationSources s = LoadCalibrationSources(DefaultCalibrationSourcesFile());
   EXPECT_EQ(s.car_following_dtw.size(), 4u);
   EXPECT_EQ(s.us101_tracks.size(), 3u);
+  // highD: recordings 1, 26, 30, 36 fit; 6 (another location) only validates.
+  EXPECT_EQ(s.highd.fit.size(), 4u);
+  EXPECT_EQ(s.highd.validation, (std::vector<std::string>{"highd/06_tracks.csv.gz"}));
 }
 
 TEST(ReadGapFeaturesTest, ReadsTheTwoGapColumnsAndNamesBadLines) {

@@ -525,7 +525,11 @@ CriticalGapFit FitCriticalGaps(std::span<const GapObservation> observations) {
   std::vector<double> lead, lag;
   for (const GapObservation& o : observations) {
     GapStaircase s = Staircase(o);
-    if (s.inconsistent || !(o.accepted.lead_m > 0) || !(o.accepted.lag_m > 0)) {
+    if (!(o.accepted.lead_m > 0) || !(o.accepted.lag_m > 0)) {
+      ++fit.non_positive;
+      continue;
+    }
+    if (s.inconsistent) {
       ++fit.inconsistent;
       continue;
     }
@@ -594,13 +598,19 @@ Ar1Fit FitAr1(const std::vector<std::vector<double>>& series, double dt) {
   CheckArgument(fit.samples >= 10 && sxx > 0, "series", "need at least 10 varying pairs");
   fit.series = centred.size();
   fit.phi = sxy / sxx;
-  double sse = 0;
+  double sse = 0, ss = 0, duration = 0;
+  std::size_t n = 0;
   for (const std::vector<double>& c : centred) {
     for (std::size_t k = 1; k < c.size(); ++k) {
       const double e = c[k] - fit.phi * c[k - 1];
       sse += e * e;
     }
+    for (double x : c) ss += x * x;
+    n += c.size();
+    duration += static_cast<double>(c.size() - 1) * dt;
   }
+  fit.centred_sd_m = std::sqrt(ss / static_cast<double>(n));
+  fit.mean_duration_s = duration / static_cast<double>(centred.size());
   fit.sigma_e = std::sqrt(sse / static_cast<double>(fit.samples));
   const Summary m = Summarise(means);
   fit.mean_removed_m = m.mean;

@@ -360,7 +360,8 @@ TEST(CriticalGapTest, InconsistentDriversAreCountedAndTooFewAreRefused) {
   obs.push_back({{10.0, 10.0}, {{11.0, 12.0}}});
   obs.push_back({{-1.0, 10.0}, {}});
   const CriticalGapFit fit = FitCriticalGaps(obs);
-  EXPECT_EQ(fit.inconsistent, 2u);
+  EXPECT_EQ(fit.inconsistent, 1u);
+  EXPECT_EQ(fit.non_positive, 1u);
   EXPECT_EQ(fit.drivers, obs.size() - 2);
   EXPECT_THROW(FitCriticalGaps(std::span(obs).first(5)), std::invalid_argument);
 }
@@ -389,6 +390,8 @@ TEST(Ar1Test, RecoversAKnownProcessAndIgnoresEachSeriesOwnOffset) {
   EXPECT_NEAR(fit.phi, phi - (1 + 3 * phi) / 500.0, 0.01);
   EXPECT_NEAR(fit.sigma_e, sigma_e, 0.003);
   EXPECT_NEAR(fit.offset_sd_m, 0.3, 0.08);
+  EXPECT_NEAR(fit.centred_sd_m, sigma_e / std::sqrt(1 - phi * phi), 0.02);
+  EXPECT_NEAR(fit.mean_duration_s, 499 * dt, 1e-9);
   EXPECT_NEAR(fit.CorrelationTimeS(), -dt / std::log(fit.phi), 1e-12);
   EXPECT_NEAR(fit.StationarySd(), fit.sigma_e / std::sqrt(1 - fit.phi * fit.phi), 1e-12);
   EXPECT_THROW(FitAr1(series, 0.0), std::invalid_argument);

@@ -188,8 +188,9 @@ std::vector<GapObservation> GapObservations(const TrafficIndex& index,
   std::vector<GapObservation> out;
   for (const LaneCrossing& c : crossings) {
     if (!rec.road.IsMain(c.from_lane) || !rec.road.IsMain(c.to_lane)) continue;
-    const std::int32_t start =
-        ActionStart(rec, c, options.lateral_speed_mps, options.max_lookback_s);
+    const std::int32_t start = options.at_crossing ? c.frame
+                                                   : ActionStart(rec, c, options.lateral_speed_mps,
+                                                                 options.max_lookback_s);
     const auto accepted = seen_at(c.track, start, c.to_lane);
     if (!accepted) continue;
     GapObservation o;

@@ -137,7 +137,9 @@ TEST(GapObservationsTest, AcceptedGapAtTheActionStartAndThePassedGapsAsRejected)
   // The action starts at the first frame moving left faster than 0.1 m/s: just after t = 6 s.
   const std::int32_t start = ActionStart(rec, crossings[0]);
   EXPECT_EQ(start, 62);  // t = 6.1 s
-  const std::vector<GapObservation> obs = GapObservations(TrafficIndex(rec), crossings);
+  GapObservationOptions options;
+  options.at_crossing = false;
+  const std::vector<GapObservation> obs = GapObservations(TrafficIndex(rec), crossings, options);
   ASSERT_EQ(obs.size(), 1u);
   const double ts = 0.1 * (start - 1);
   EXPECT_NEAR(obs[0].accepted.lead_m, (170 + 20 * ts - 2) - (100 + 25 * ts + 2), 1e-9);
@@ -151,6 +153,25 @@ TEST(GapObservationsTest, AcceptedGapAtTheActionStartAndThePassedGapsAsRejected)
     EXPECT_NEAR(obs[0].rejected[k].lead_m, (110 + 20 * t - 2) - (100 + 25 * t + 2), 1e-6);
     EXPECT_NEAR(obs[0].rejected[k].lag_m, (100 + 25 * t - 2) - (60 + 20 * t + 2), 1e-6);
   }
+}
+
+TEST(GapObservationsTest, ByDefaultTheGapIsTakenAtTheCrossing) {
+  const Recording rec = GapScene();
+  const std::vector<LaneCrossing> crossings = FindLaneCrossings(rec);
+  ASSERT_EQ(crossings.size(), 1u);
+  const double tc = 0.1 * (crossings[0].frame - 1);
+  EXPECT_NEAR(tc, 7.5, 0.11);  // the centre is on the dividing line halfway through the change
+  GapObservationOptions options;
+  options.search_window_s = 7.0;
+  const std::vector<GapObservation> obs = GapObservations(TrafficIndex(rec), crossings, options);
+  ASSERT_EQ(obs.size(), 1u);
+  EXPECT_NEAR(obs[0].accepted.lead_m, (170 + 20 * tc - 2) - (100 + 25 * tc + 2), 1e-9);
+  EXPECT_NEAR(obs[0].accepted.lag_m, (100 + 25 * tc - 2) - (110 + 20 * tc + 2), 1e-9);
+  // The window [tc - 7, tc) holds the C/B gap up to t = 2 s.
+  const auto from = static_cast<std::size_t>(std::lround((tc - 7.0) * 10));
+  EXPECT_EQ(obs[0].rejected.size(), 20u - from + 1u);
+  // The default 5 s window starts after the C/B gap has passed.
+  EXPECT_TRUE(GapObservations(TrafficIndex(rec), crossings)[0].rejected.empty());
 }
 
 TEST(GapObservationsTest, AnEmptyTargetLaneOffersInfiniteGaps) {

@@ -1,5 +1,6 @@
 #include "mpdm/calibration/report.h"
 
+#include <algorithm>
 #include <sstream>
 
 #include "mpdm/common/error.h"
@@ -31,6 +32,59 @@ std::string SummaryCells(const Summary& s, int decimals = 2) {
 std::string PValue(double p) {
   if (p < 1e-4) return "<1e-4";
   return Fmt(p, 4);
+}
+
+// The per-parameter table of an IDM population fit.
+std::string IdmTableMarkdown(const IdmPopulationFit& idm) {
+  std::ostringstream md;
+  md << "| parameter | kept fits: mean | sd | median | at lower / upper bound | identified: n | "
+        "median | p10 | p90 | log-sd (IQR) |\n|---|---|---|---|---|---|---|---|---|---|\n";
+  const std::pair<const char*, const IdmParameterFit*> rows[] = {{"v0 (m/s)", &idm.v0},
+                                                                 {"T (s)", &idm.T},
+                                                                 {"s0 (m)", &idm.s0},
+                                                                 {"a (m/s^2)", &idm.a},
+                                                                 {"b (m/s^2)", &idm.b}};
+  for (const auto& [name, f] : rows) {
+    md << "| " << name << " | " << Fmt(f->kept.mean) << " | " << Fmt(f->kept.stddev) << " | "
+       << Fmt(f->kept.median) << " | " << f->at_lower << " / " << f->at_upper << " | "
+       << f->identified.n << " | " << Fmt(f->median) << " | " << Fmt(f->identified.p10) << " | "
+       << Fmt(f->identified.p90) << " | " << Fmt(f->log_sigma, 3) << " |\n";
+  }
+  return md.str();
+}
+
+// The IDM fields of a population.
+std::string IdmPopulationMarkdown(const DriverPopulation& p) {
+  std::ostringstream md;
+  md << "| population field | distribution |\n|---|---|\n"
+     << "| time_gap_s | " << DistributionText(p.time_gap_s) << " |\n"
+     << "| jam_distance_m | " << DistributionText(p.jam_distance_m) << " |\n"
+     << "| max_accel (m/s^2) | " << DistributionText(p.max_accel) << " |\n"
+     << "| comfortable_decel (m/s^2) | " << DistributionText(p.comfortable_decel) << " |\n"
+     << "| idm_delta | " << Fmt(p.idm_delta, 0) << " (fixed) |\n"
+     << "| desired_speed_factor | " << DistributionText(p.desired_speed_factor) << " |\n";
+  return md.str();
+}
+
+// Counts, rejections and the summary table of the lane-change fits.
+std::string LaneChangeMarkdown(const LaneChangePopulationFit& lc) {
+  std::ostringstream md;
+  md << "- crossings: " << lc.crossings << "; fitted and kept: " << lc.accepted << " (" << lc.left
+     << " left, " << lc.right << " right)\n";
+  for (const auto& [reason, count] : lc.rejections) {
+    md << "- dropped, " << reason << ": " << count << "\n";
+  }
+  md << "- fit RMSE median " << Fmt(lc.rmse_m.median, 3) << " m; lateral shift median "
+     << Fmt(lc.shift_m.median) << " m\n\n"
+     << "| quantity | mean | sd | p10 | median | p90 |\n|---|---|---|---|---|---|\n"
+     << "| duration 5-95 % (s) | " << SummaryCells(lc.duration_s) << " |\n"
+     << "| lateral speed at the crossing (m/s) | " << SummaryCells(lc.lateral_speed_at_crossing_mps)
+     << " |\n"
+     << "| peak lateral speed of the fit (m/s) | " << SummaryCells(lc.peak_lateral_speed_mps)
+     << " |\n"
+     << "| peak lateral acceleration of the fit (m/s^2) | "
+     << SummaryCells(lc.peak_lateral_accel_mps2) << " |\n";
+  return md.str();
 }
 
 }  // namespace
@@ -97,19 +151,7 @@ std::string CalibrationMarkdown(const CalibrationResult& result,
      << "), relative error median " << Fmt(idm.relative_error.median, 3) << " (mean "
      << Fmt(idm.relative_error.mean, 3) << "); all fits: RMSE median "
      << Fmt(idm.rmse_gap_all_m.median) << " m\n\n"
-     << "| parameter | kept fits: mean | sd | median | at lower / upper bound | identified: n | "
-        "median | p10 | p90 | log-sd (IQR) |\n|---|---|---|---|---|---|---|---|---|---|\n";
-  const std::pair<const char*, const IdmParameterFit*> rows[] = {{"v0 (m/s)", &idm.v0},
-                                                                 {"T (s)", &idm.T},
-                                                                 {"s0 (m)", &idm.s0},
-                                                                 {"a (m/s^2)", &idm.a},
-                                                                 {"b (m/s^2)", &idm.b}};
-  for (const auto& [name, f] : rows) {
-    md << "| " << name << " | " << Fmt(f->kept.mean) << " | " << Fmt(f->kept.stddev) << " | "
-       << Fmt(f->kept.median) << " | " << f->at_lower << " / " << f->at_upper << " | "
-       << f->identified.n << " | " << Fmt(f->median) << " | " << Fmt(f->identified.p10) << " | "
-       << Fmt(f->identified.p90) << " | " << Fmt(f->log_sigma, 3) << " |\n";
-  }
+     << IdmTableMarkdown(idm);
   md << "\nEpisodes are short (median " << Fmt(idm.episode_duration_s.median, 1)
      << " s: a leader is followed over a few hundred metres of the recorded section), and on a "
         "short episode the gap error is flat along some directions of the parameter space (T "
@@ -120,13 +162,7 @@ std::string CalibrationMarkdown(const CalibrationResult& result,
         "their interquartile range, truncated to their central 90 % (p05..p95). The mean and sd of "
         "all "
         "kept fits are reported above as asked, but they mostly measure the box.\n\n"
-     << "| population field | distribution |\n|---|---|\n"
-     << "| time_gap_s | " << DistributionText(p.time_gap_s) << " |\n"
-     << "| jam_distance_m | " << DistributionText(p.jam_distance_m) << " |\n"
-     << "| max_accel (m/s^2) | " << DistributionText(p.max_accel) << " |\n"
-     << "| comfortable_decel (m/s^2) | " << DistributionText(p.comfortable_decel) << " |\n"
-     << "| idm_delta | " << Fmt(p.idm_delta, 0) << " (fixed) |\n"
-     << "| desired_speed_factor | " << DistributionText(p.desired_speed_factor) << " |\n\n"
+     << IdmPopulationMarkdown(p) << "\n"
      << "Desired speed: " << r.desired_speed_note << ".\n\n";
 
   md << "## Lane changes\n\n"
@@ -141,21 +177,7 @@ std::string CalibrationMarkdown(const CalibrationResult& result,
      << " m in the crossing's direction, RMSE <= " << Fmt(lco.max_rmse_m)
      << " m, |tc| <= " << Fmt(lco.max_centre_offset_s, 1) << " s, duration "
      << Fmt(lco.min_duration_s, 1) << ".." << Fmt(lco.max_duration_s, 1) << " s.\n\n"
-     << "- crossings: " << lc.crossings << "; fitted and kept: " << lc.accepted << " (" << lc.left
-     << " left, " << lc.right << " right)\n";
-  for (const auto& [reason, count] : lc.rejections) {
-    md << "- dropped, " << reason << ": " << count << "\n";
-  }
-  md << "- fit RMSE median " << Fmt(lc.rmse_m.median, 3) << " m; lateral shift median "
-     << Fmt(lc.shift_m.median) << " m\n\n"
-     << "| quantity | mean | sd | p10 | median | p90 |\n|---|---|---|---|---|---|\n"
-     << "| duration 5-95 % (s) | " << SummaryCells(lc.duration_s) << " |\n"
-     << "| lateral speed at the crossing (m/s) | " << SummaryCells(lc.lateral_speed_at_crossing_mps)
-     << " |\n"
-     << "| peak lateral speed of the fit (m/s) | " << SummaryCells(lc.peak_lateral_speed_mps)
-     << " |\n"
-     << "| peak lateral acceleration of the fit (m/s^2) | "
-     << SummaryCells(lc.peak_lateral_accel_mps2) << " |\n\n"
+     << LaneChangeMarkdown(lc) << "\n"
      << "Population: lane_change_duration_s: " << DistributionText(p.lane_change_duration_s)
      << " (mean and sd of the kept fits, truncated to their central 95 %).\n\n";
 
@@ -210,9 +232,235 @@ std::string CalibrationMarkdown(const CalibrationResult& result,
   md << "## Not calibrated here\n\n"
      << "MOBIL politeness, change threshold, safe braking and the keep-right bias, and the "
         "in-lane wander, need neighbour interactions or complete traffic that none of the pieces "
-        "holds; they keep the literature values of `DefaultPopulation()`.\n\n";
+        "holds; they keep the literature values of `DefaultPopulation()`. Complete traffic is "
+        "in highD: its population (critical gaps from rejected gaps, wander, desired speeds, "
+        "trucks) is in [calibration-highd.md](calibration-highd.md), written by the same "
+        "command.\n\n";
 
   if (validation != nullptr) md << ValidationMarkdown(*validation);
+  return md.str();
+}
+
+std::string HighDCalibrationMarkdown(const HighDCalibrationResult& result,
+                                     const ValidationResult* calibrated,
+                                     const ValidationResult* baseline) {
+  const HighDCalibrationReport& r = result.report;
+  const HighDCalibrationOptions& o = r.options;
+  const DriverPopulation& p = result.population;
+  const CriticalGapFit& cg = r.critical_gaps;
+  std::ostringstream md;
+  md << "# Calibration of the driver population against highD\n\n"
+     << "Generated by `mpdm calibrate` from the highD recordings in the data directory; do not "
+        "edit by hand. Regenerate (from the repository root) with the command of "
+        "[calibration.md](calibration.md), which writes both files:\n\n```\n"
+     << (r.command_line.empty() ? std::string("mpdm calibrate") : r.command_line) << "\n```\n\n"
+     << "The population is `traffic/data/population_highd.json`, the default of the `highd-*` "
+        "scenarios (`mpdm generate --scenario highd-free`). **highD is licensed for "
+        "non-commercial research use only; so is this population and any traffic or model "
+        "made with it.**\n\n";
+
+  md << "## Data\n\n"
+     << r.description << ". Each recording gives one recording per driving "
+     << "direction (common/highd.h), resampled to 10 Hz from the shared copy's 5 Hz.\n\n"
+     << "| file | direction | role | main lanes | tracks | trucks | minutes | vehicle-km | lane "
+        "crossings |\n|---|---|---|---|---|---|---|---|---|\n";
+  for (const HighDRecordingCount& c : r.recordings) {
+    md << "| `" << c.file << "` | " << c.direction << " | " << c.role << " | " << c.main_lanes
+       << " | " << c.tracks << " | " << c.trucks << " | " << Fmt(c.duration_s / 60.0, 1) << " | "
+       << Fmt(c.vehicle_km, 1) << " | " << c.crossings << " |\n";
+  }
+  md << "\nOnly the `fit` recordings enter the fits; the `validation` recording is read for the "
+        "comparison below and nothing else.\n\n";
+
+  const IdmPopulationFit& idm = r.idm;
+  md << "## Car following: IDM with the real leader\n\n"
+     << "An episode is a follower behind the same nearest vehicle ahead in its lane for at least "
+     << Fmt(o.following.min_duration_s, 0)
+     << " s (highD's section is 420 m, so a vehicle is seen for 13-20 s), with a bumper gap "
+        "in (0, "
+     << Fmt(o.following.max_gap_m, 0) << "] m and no lane crossing of the follower within "
+     << Fmt(o.following.lane_change_margin_s, 0)
+     << " s; bumpers from the tracks' real lengths, speeds from highD's own velocities. The fit "
+        "is the NGSIM one of [calibration.md](calibration.md#car-following-idm) (Kesting & "
+        "Treiber 2008: IDM driven behind the recorded leader, Ceres Levenberg-Marquardt on the "
+        "RMS gap error, best of two starts).\n\n"
+     << "- episodes available: " << idm.episodes_available << "; fitted: " << idm.episodes_fitted
+     << (idm.episodes_fitted < idm.episodes_available ? " (seeded random subset)" : "") << ", "
+     << Fmt(idm.episode_seconds / 3600.0, 2) << " h of driving, median episode "
+     << Fmt(idm.episode_duration_s.median, 1) << " s\n"
+     << "- dropped: " << idm.not_converged << " not converged, " << idm.rejected_error
+     << " with relative gap error > " << Fmt(o.idm.max_relative_error) << "; kept: " << idm.kept
+     << "\n- fit error of the kept fits: RMSE gap median " << Fmt(idm.rmse_gap_m.median)
+     << " m (p90 " << Fmt(idm.rmse_gap_m.p90) << "), relative error median "
+     << Fmt(idm.relative_error.median, 3) << "\n\n"
+     << IdmTableMarkdown(idm) << "\n"
+     << "The population takes T, s0, a and b as the NGSIM calibration does (identified values "
+        "only, robust log-normal, central 90 %). v0 is not taken from these fits: on short "
+        "episodes it mostly runs to a bound.\n\n";
+
+  const FreeSpeedFit& fs = r.free_speed;
+  md << "## Desired speeds and trucks\n\n"
+     << "A vehicle drives free where nothing is ahead in its lane within "
+     << Fmt(o.free_time_gap_s, 0) << " s and " << Fmt(o.free_distance_m, 0)
+     << " m, and the section ahead is that long; IDM cruises at v0 there, so the mean free speed "
+        "of each vehicle (at least 1 s of free driving) is its desired speed.\n\n"
+     << "| class | vehicles | mean | sd | p10 | median | p90 |\n|---|---|---|---|---|---|---|\n"
+     << "| cars (m/s) | " << fs.car_mps.n << " | " << SummaryCells(fs.car_mps) << " |\n"
+     << "| trucks (m/s) | " << fs.truck_mps.n << " | " << SummaryCells(fs.truck_mps) << " |\n\n"
+     << "- reference speed (the cars' median, the `highd-*` scenarios' free_flow_speed): "
+     << Fmt(result.reference_speed_mps, 1) << " m/s\n"
+     << "- simulated check: `" << o.speed_scenario << "` driven by the fitted population with "
+     << "v0 at that median gives free cars a median of " << Fmt(fs.simulated_car_median_mps, 1)
+     << " m/s (IDM cruises below v0 even free); the desired speeds are scaled by "
+     << Fmt(fs.correction, 3) << " to make up for it\n"
+     << "- desired_speed_factor: " << DistributionText(p.desired_speed_factor, 3)
+     << " (the free speeds over their median: sd from the interquartile range, central 95 %, "
+        "times the correction)\n"
+     << "- truck_speed_factor: " << Fmt(p.truck_speed_factor, 3)
+     << " (trucks' median over cars' median)\n"
+     << "- truck share of the vehicles: " << Fmt(100 * fs.truck_share, 1) << " %\n\n"
+     << "| lane (1 = next to the median) | share of car vehicle-km % | share of truck "
+        "vehicle-km % |\n|---|---|---|\n";
+  for (std::size_t i = 0; i < fs.lanes.size(); ++i) {
+    md << "| " << fs.lanes[i] << " | " << Fmt(100 * fs.car_lane_share[i], 1) << " | "
+       << Fmt(100 * fs.truck_lane_share[i], 1) << " |\n";
+  }
+  md << "\nRecording 01 has two lanes per direction, the others three, so lane 3 carries less "
+        "than its share of a three-lane road. The generator keeps trucks out of lane 1.\n\n";
+
+  md << "## Critical gaps from accepted and rejected gaps\n\n"
+     << "For each crossing between main lanes, the bumper gaps to the target lane's nearest "
+        "vehicles ahead (lead) and behind (lag) "
+     << (o.gaps.at_crossing ? "when the centre crosses the dividing line"
+                            : "at the start of the lateral action")
+     << " are the accepted gap (+infinity where the lane holds nobody), and the gaps of every "
+        "other pair of target-lane vehicles beside the driver in the "
+     << Fmt(o.gaps.search_window_s, 0)
+     << " s before are rejected gaps (`mpdm::GapObservations`). Each driver has a critical lead "
+        "and lag gap, independent log-normals, and takes a gap only when both gaps exceed its "
+        "own: the generator's rule. Troutbeck's maximum-likelihood method (1992) extends to the "
+        "two gaps exactly: a driver's likelihood is the probability of the accepted rectangle "
+        "minus the staircase of its rejected ones (`mpdm::FitCriticalGaps`, Ceres L-BFGS, "
+        "analytic gradient).\n\n"
+     << "- lane changes observed: " << r.gap_observations << "; used: " << cg.drivers << " ("
+     << cg.with_rejected << " with rejected gaps)\n"
+     << "- left out: " << cg.inconsistent
+     << " drivers that had let a gap pass which was larger in both lead and lag (no critical "
+        "pair explains them; they were not yet looking), "
+     << cg.non_positive << " whose accepted gap was not positive\n"
+     << "- log-likelihood at the optimum: " << Fmt(cg.log_likelihood, 1) << " ("
+     << (cg.converged ? "converged" : "NOT converged") << ")\n\n"
+     << "| gap | critical: median (m) | sigma | accepted alone: median (m) | sigma |\n"
+        "|---|---|---|---|---|\n"
+     << "| lead | " << Fmt(cg.lead_median()) << " | " << Fmt(cg.params.lead_sigma, 3) << " | "
+     << Fmt(r.accepted_lead.Median()) << " | " << Fmt(r.accepted_lead.sigma, 3) << " |\n"
+     << "| lag | " << Fmt(cg.lag_median()) << " | " << Fmt(cg.params.lag_sigma, 3) << " | "
+     << Fmt(r.accepted_lag.Median()) << " | " << Fmt(r.accepted_lag.sigma, 3) << " |\n\n"
+     << "The accepted gaps alone (what the NGSIM calibration had) overstate the critical ones "
+        "several times: most highD lane changes go into gaps far larger than needed. The lead "
+        "gap's spread is wide: a small lead gap is accepted when the new leader is faster, which "
+        "a gap in metres cannot tell.\n\n"
+     << "- min_lead_gap_m: " << DistributionText(p.min_lead_gap_m) << "\n"
+     << "- min_lag_gap_m: " << DistributionText(p.min_lag_gap_m)
+     << "\n\n(the fitted log-normals, truncated to their central 90 %)\n\n";
+
+  md << "## Lane changes: duration and lateral profile\n\n"
+     << "The logistic fit of [calibration.md](calibration.md#lane-changes) on every highD "
+        "crossing between main lanes.\n\n"
+     << LaneChangeMarkdown(r.lane_changes) << "\n"
+     << "Population: lane_change_duration_s: " << DistributionText(p.lane_change_duration_s)
+     << ".\n\n";
+
+  const Ar1Fit& w = r.wander;
+  md << "## In-lane lateral wander\n\n"
+     << "Lateral offsets from the lane centre of lane-keeping stretches (at least "
+     << Fmt(o.wander.min_duration_s, 0) << " s, " << Fmt(o.wander.lane_change_margin_s, 0)
+     << " s from any crossing, above " << Fmt(o.wander.min_speed_mps, 0)
+     << " m/s), sampled at the file's " << Fmt(w.dt, 1)
+     << " s (not the resampled 10 Hz), each stretch minus its own mean, fitted by a first-order "
+        "autoregression x_k = phi x_(k-1) + e_k by least squares (`mpdm::FitAr1`).\n\n"
+     << "| stretches | pairs | phi | sigma_e (m) | stationary sd (m) | correlation time (s) | sd "
+        "of the stretches' mean offsets (m) |\n|---|---|---|---|---|---|---|\n"
+     << "| " << w.series << " | " << w.samples << " | " << Fmt(w.phi, 4) << " | "
+     << Fmt(w.sigma_e, 4) << " | " << Fmt(w.StationarySd(), 3) << " | "
+     << Fmt(w.CorrelationTimeS(), 1) << " | " << Fmt(w.offset_sd_m, 3) << " |\n\n"
+     << "Within the 13-20 s a vehicle is seen, its offset drifts slowly rather than weaving: the "
+        "correlation time is longer than the stretches (and removing each stretch's mean biases "
+        "phi down, so it is longer still). The generator's wander is a sinusoid per driver; it "
+        "gets amplitude sqrt(2) x stationary sd and a period at which a cosine falls to 1/e "
+        "after the correlation time: wander_amplitude_m "
+     << Fmt(p.wander_amplitude_m, 3) << ", wander_period_s " << Fmt(p.wander_period_s, 1)
+     << ". Measurement noise is 0: highD's positions are smoothed by its own processing.\n\n";
+
+  const LaneChangeRates& rates = r.rates;
+  md << "## Lane-change rates\n\n"
+     << "Crossings between main lanes per vehicle-km, by the lane changed from, by density "
+        "(vehicles on the main lanes per lane-km at the crossing's frame) and by class.\n\n"
+     << "| lane | vehicle-km | lane changes | per vehicle-km |\n|---|---|---|---|\n";
+  std::vector<std::size_t> by_lane(rates.lanes.size());
+  for (std::size_t i = 0; i < by_lane.size(); ++i) by_lane[i] = i;
+  std::sort(by_lane.begin(), by_lane.end(),
+            [&](std::size_t a, std::size_t b) { return rates.lanes[a] < rates.lanes[b]; });
+  for (std::size_t i : by_lane) {
+    md << "| " << rates.lanes[i] << " | " << Fmt(rates.per_lane[i].vehicle_km, 1) << " | "
+       << rates.per_lane[i].lane_changes << " | " << Fmt(rates.per_lane[i].PerVehicleKm(), 3)
+       << " |\n";
+  }
+  md << "\n| density (veh/km/lane) | vehicle-km | lane changes | per vehicle-km |\n"
+        "|---|---|---|---|\n";
+  for (std::size_t i = 0; i < rates.per_density.size(); ++i) {
+    md << "| " << Fmt(rates.density_edges[i], 0) << ".." << Fmt(rates.density_edges[i + 1], 0)
+       << " | " << Fmt(rates.per_density[i].vehicle_km, 1) << " | "
+       << rates.per_density[i].lane_changes << " | " << Fmt(rates.per_density[i].PerVehicleKm(), 3)
+       << " |\n";
+  }
+  md << "\n| class | vehicle-km | lane changes | per vehicle-km |\n|---|---|---|---|\n";
+  const char* classes[] = {"cars", "trucks"};
+  for (std::size_t i = 0; i < rates.per_class.size() && i < 2; ++i) {
+    md << "| " << classes[i] << " | " << Fmt(rates.per_class[i].vehicle_km, 1) << " | "
+       << rates.per_class[i].lane_changes << " | " << Fmt(rates.per_class[i].PerVehicleKm(), 3)
+       << " |\n";
+  }
+  md << "\nThe rates are measured, not yet fitted: MOBIL's politeness, threshold and keep-right "
+        "bias, which set them in the generator, keep their literature values (a discrete-choice "
+        "fit of MOBIL on these recordings is still to be done).\n\n";
+
+  if (calibrated != nullptr) {
+    md << "## Validation on the held-out recording\n\n"
+       << "Real: " << calibrated->real_description
+       << ". Generated: " << calibrated->generated_description
+       << ". The scenario's demand (flow per lane, truck "
+          "share) is recording 06's own count, the boundary condition of the comparison; no "
+          "behaviour parameter is fitted to it. Both sides are measured by "
+          "`mpdm::TrafficSamplesFromRecordings` (generated traffic built into recordings as "
+          "every NGSIM-format file is). KS D is the two-sample Kolmogorov-Smirnov distance (0 "
+          "identical, 1 disjoint); read D, not p, for the per-frame quantities (consecutive "
+          "frames of a vehicle are not independent).\n\n";
+    if (baseline != nullptr) {
+      md << "Beside it, the same scenario and seed driven by today's population ("
+         << baseline->generated_description << ").\n\n"
+         << "| statistic | median real | median generated | KS D | median today | KS D today "
+            "|\n|---|---|---|---|---|---|\n";
+    } else {
+      md << "| statistic | median real | median generated | KS D |\n|---|---|---|---|\n";
+    }
+    for (std::size_t i = 0; i < calibrated->statistics.size(); ++i) {
+      const ComparedStatistic& c = calibrated->statistics[i];
+      md << "| " << c.name << (c.unit.empty() ? "" : " (" + c.unit + ")") << " | "
+         << Fmt(c.real.median) << " | " << Fmt(c.generated.median) << " | " << Fmt(c.ks.d, 3);
+      if (baseline != nullptr && i < baseline->statistics.size()) {
+        const ComparedStatistic& b = baseline->statistics[i];
+        md << " | " << Fmt(b.generated.median) << " | " << Fmt(b.ks.d, 3);
+      }
+      md << " |\n";
+    }
+    md << "| lane changes per vehicle-km | " << Fmt(calibrated->real_lane_changes_per_vehicle_km, 3)
+       << " | " << Fmt(calibrated->generated_lane_changes_per_vehicle_km, 3) << " | ";
+    if (baseline != nullptr) {
+      md << " | " << Fmt(baseline->generated_lane_changes_per_vehicle_km, 3) << " | ";
+    }
+    md << " |\n\n";
+  }
   return md.str();
 }
 

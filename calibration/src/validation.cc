@@ -8,6 +8,7 @@
 #include <sstream>
 #include <tuple>
 
+#include "mpdm/calibration/recorded_traffic.h"
 #include "mpdm/common/error.h"
 #include "mpdm/common/units.h"
 
@@ -39,6 +40,22 @@ struct Bumpers {
 
 Bumpers BumpersAt(const Track& t, const TrackPoint& p) {
   return {p.x + 0.5 * t.length, p.x - 0.5 * t.length};
+}
+
+// The crossings between main lanes of a recording, counted into `out` with the duration and
+// lateral speed of each accepted logistic fit.
+std::vector<LaneCrossing> AddLaneChanges(const Recording& rec,
+                                         const GeneratedSampleOptions& options,
+                                         TrafficSamples& out) {
+  std::vector<LaneCrossing> crossings =
+      FindLaneCrossings(rec, /*main_only=*/true, options.recording);
+  out.lane_changes += crossings.size();
+  for (const LaneChangeObservation& o : AnalyseLaneChanges(rec, crossings, options.lane_change)) {
+    if (!o.accepted) continue;
+    out.lane_change_duration_s.push_back(o.fit.DurationS());
+    out.lateral_speed_at_crossing_mps.push_back(o.lateral_speed_at_crossing_mps);
+  }
+  return crossings;
 }
 
 }  // namespace
@@ -149,9 +166,7 @@ TrafficSamples TrafficSamplesFromTable(const NgsimTable& table,
   const bool neighbours_from_table = table.Has(NgsimColumn::kPreceding) &&
                                      table.Has(NgsimColumn::kFollowing) &&
                                      table.Has(NgsimColumn::kLaneId);
-  const double dt = kFrameSeconds;
-  const auto lookback = static_cast<std::int32_t>(std::lround(options.max_action_lookback_s / dt));
-  const auto settle = static_cast<std::int32_t>(std::lround(3.0 / dt));
+  const auto settle = static_cast<std::int32_t>(std::lround(3.0 / kFrameSeconds));
 
   for (const Recording& rec : BuildRecordings(table, options.recording)) {
     std::int32_t location = 0;
@@ -180,23 +195,12 @@ TrafficSamples TrafficSamplesFromTable(const NgsimTable& table,
       return nullptr;
     };
 
-    const std::vector<LaneCrossing> crossings =
-        FindLaneCrossings(rec, /*main_only=*/true, options.recording);
-    out.lane_changes += crossings.size();
-    for (const LaneChangeObservation& o : AnalyseLaneChanges(rec, crossings, options.lane_change)) {
-      if (!o.accepted) continue;
-      out.lane_change_duration_s.push_back(o.fit.DurationS());
-      out.lateral_speed_at_crossing_mps.push_back(o.lateral_speed_at_crossing_mps);
-    }
+    const std::vector<LaneCrossing> crossings = AddLaneChanges(rec, options, out);
 
     for (const LaneCrossing& c : crossings) {
       const Track& ego = rec.tracks[c.track];
-      const double towards = c.left() ? 1.0 : -1.0;  // y points left
-      std::int32_t start = c.frame;
-      while (start > ego.first_frame() && c.frame - (start - 1) <= lookback &&
-             towards * ego.At(start - 1)->vy > options.action_lateral_speed_mps) {
-        --start;
-      }
+      const std::int32_t start =
+          ActionStart(rec, c, options.action_lateral_speed_mps, options.max_action_lookback_s);
       const TrackPoint* ego_p = ego.At(start);
 
       const Track* lead_track = nullptr;
@@ -240,6 +244,39 @@ TrafficSamples TrafficSamplesFromTable(const NgsimTable& table,
   return out;
 }
 
+TrafficSamples TrafficSamplesFromRecordings(std::span<const Recording> recordings,
+                                            const GeneratedSampleOptions& options) {
+  TrafficSamples out;
+  for (const Recording& rec : recordings) {
+    if (!out.description.empty()) out.description += ", ";
+    out.description += rec.source;
+    const TrafficIndex index(rec);
+    for (std::size_t ti = 0; ti < rec.tracks.size(); ++ti) {
+      const Track& t = rec.tracks[ti];
+      out.vehicle_km += std::fabs(t.points.back().x - t.points.front().x) / 1000.0;
+      for (const TrackPoint& p : t.points) {
+        out.speed_mps.push_back(p.vx);
+        if (rec.road.IsMain(p.lane_id)) out.lane.push_back(p.lane_id);
+        if (p.vx <= 1.0 || p.lane_id == 0) continue;
+        if (const auto lead = index.Ahead(p.frame, p.lane_id, p.x, ti)) {
+          const double gap = index.BumperGap({ti, &p}, *lead);
+          if (gap > 0) out.time_headway_s.push_back(gap / p.vx);
+        }
+      }
+    }
+    const std::vector<LaneCrossing> crossings = AddLaneChanges(rec, options, out);
+    GapObservationOptions gap_options;
+    gap_options.lateral_speed_mps = options.action_lateral_speed_mps;
+    gap_options.max_lookback_s = options.max_action_lookback_s;
+    for (const GapObservation& g : GapObservations(index, crossings, gap_options)) {
+      if (!std::isfinite(g.accepted.lead_m) || !std::isfinite(g.accepted.lag_m)) continue;
+      out.accepted_lead_gap_m.push_back(g.accepted.lead_m);
+      out.accepted_lag_gap_m.push_back(g.accepted.lag_m);
+    }
+  }
+  return out;
+}
+
 ValidationResult Validate(const TrafficSamples& real, const TrafficSamples& generated) {
   ValidationResult v;
   v.real_description = real.description;
@@ -263,6 +300,9 @@ ValidationResult Validate(const TrafficSamples& real, const TrafficSamples& gene
       generated.lateral_speed_at_crossing_mps);
   add("accepted lead gap", "m", real.accepted_lead_gap_m, generated.accepted_lead_gap_m);
   add("accepted lag gap", "m", real.accepted_lag_gap_m, generated.accepted_lag_gap_m);
+  if (!real.lane.empty() && !generated.lane.empty()) {
+    add("lane (1 = next to the median)", "", real.lane, generated.lane);
+  }
   v.real_lane_changes = real.lane_changes;
   v.generated_lane_changes = generated.lane_changes;
   v.real_vehicle_km = real.vehicle_km;

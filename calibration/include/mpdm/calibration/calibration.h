@@ -36,6 +36,7 @@ struct TrafficSamples {
   std::vector<double> lateral_speed_at_crossing_mps;
   std::vector<double> accepted_lead_gap_m;  // bumper gaps at the start of the lateral action
   std::vector<double> accepted_lag_gap_m;
+  std::vector<double> lane;      // main-lane id of every track point (full traffic only)
   std::size_t lane_changes = 0;  // crossings between main lanes
   double vehicle_km = 0;         // distance driven by all tracks
   double LaneChangesPerVehicleKm() const {
@@ -124,6 +125,31 @@ struct CalibrationResult {
 // Called at the start of each stage and as it progresses; total 0 when unknown.
 using CalibrationProgress =
     std::function<void(std::string_view stage, std::size_t done, std::size_t total)>;
+
+// The building blocks both calibrations (NGSIM here, highD in highd_calibration.h) share.
+struct IdmPopulationOptions {
+  IdmFitOptions idm;
+  std::size_t max_episodes = 2000;  // a seeded random subset when more exist
+  std::uint64_t seed = 20080601;
+  double max_relative_error = 0.5;  // fits worse than this are outliers
+};
+
+// FitIdm on each chosen episode (best of two starts), outliers and unconverged fits dropped, and
+// each parameter summarised as IdmParameterFit says. Throws InputError when fewer than 10 fits
+// are kept or a parameter of T, s0, a, b is identified in fewer than 10.
+IdmPopulationFit FitIdmPopulation(const std::vector<CarFollowingEpisode>& episodes,
+                                  const IdmPopulationOptions& options,
+                                  const CalibrationProgress& progress = {});
+
+// The population distribution of a parameter: its robust log-normal, truncated to the central
+// 90 % of the identified values (the extremes of short-episode fits are not drivers to copy).
+Distribution LogNormalOf(const IdmParameterFit& f);
+
+// A normal through the finite values' mean and sd, truncated to their central 95 %.
+Distribution NormalOf(const std::vector<double>& v);
+
+// Counts, rejection reasons and summaries of the accepted fits' duration and lateral profile.
+LaneChangePopulationFit SummariseLaneChanges(std::span<const LaneChangeObservation> observations);
 
 // Runs every fit on the `sources` under data_dir (data_sources.h). Throws FileError naming a
 // missing or malformed file. Deterministic for given options.

@@ -17,10 +17,17 @@ struct CalibrationSources {
   std::vector<std::string> us101_tracks;
   std::string gap_features;   // accepted lead / lag gaps at the start of lane changes
   std::string raw_positions;  // an unsmoothed NGSIM table: the measurement noise
+  // highD recordings (tracks files; highd_calibration.h): `fit` for the fits, `validation` held
+  // out for the comparison with generated traffic only. Empty when the file has no "highd".
+  struct HighD {
+    std::string description;
+    std::vector<std::string> fit, validation;
+  } highd;
 };
 
 // Reads a sources file: {"description": ..., "car_following_dtw": [...], "us101_tracks": [...],
-// "gap_features": ..., "raw_positions": ...}. Throws FileError naming the file and the field.
+// "gap_features": ..., "raw_positions": ..., optionally "highd": {"description": ...,
+// "fit": [...], "validation": [...]}}. Throws FileError naming the file and the field.
 CalibrationSources LoadCalibrationSources(const std::string& path);
 
 // The sources file of the source tree (calibration/data/sources.json).

@@ -169,6 +169,7 @@ struct CriticalGapFit {
   std::size_t drivers = 0;        // observations used
   std::size_t with_rejected = 0;  // ... that let at least one gap pass
   std::size_t inconsistent = 0;   // left out: likelihood 0 at every parameter
+  std::size_t non_positive = 0;   // left out: an accepted gap <= 0 (a vehicle alongside)
   double log_likelihood = 0;      // at the optimum, over the drivers used
   bool converged = false;
   double lead_median() const;  // exp(mu)
@@ -177,7 +178,8 @@ struct CriticalGapFit {
 
 // Maximum likelihood of the four parameters (Ceres L-BFGS on the mean negative log-likelihood,
 // analytic derivatives; sigma kept positive through its logarithm), started from log-normal fits
-// to the accepted gaps. Inconsistent observations are counted and left out. Throws
+// to the accepted gaps. Inconsistent observations, and those whose accepted gap is not positive
+// (no critical gap explains them either), are counted and left out. Throws
 // std::invalid_argument when fewer than 10 observations remain.
 CriticalGapFit FitCriticalGaps(std::span<const GapObservation> observations);
 
@@ -189,8 +191,10 @@ CriticalGapFit FitCriticalGaps(std::span<const GapObservation> observations);
 // its correlation time -dt / ln(phi).
 struct Ar1Fit {
   double phi = 0, sigma_e = 0, dt = 0.1;
-  double mean_removed_m = 0;  // mean of the per-series means (the drivers' offsets in lane)
-  double offset_sd_m = 0;     // sd of the per-series means
+  double mean_removed_m = 0;   // mean of the per-series means (the drivers' offsets in lane)
+  double offset_sd_m = 0;      // sd of the per-series means
+  double centred_sd_m = 0;     // sd of the samples about their series' means
+  double mean_duration_s = 0;  // of the series
   std::size_t series = 0, samples = 0;  // pairs (x_{k-1}, x_k) used
   double StationarySd() const;
   double CorrelationTimeS() const;  // +infinity when phi >= 1

@@ -78,18 +78,23 @@ std::vector<CarFollowingEpisode> FollowingEpisodes(const TrafficIndex& index,
 // Gap acceptance.
 
 struct GapObservationOptions {
-  // The window before the action start in which the lane changer is taken to be looking for a
-  // gap: the adjacent gaps it let pass there are its rejected gaps.
+  // When the gap counts as taken: the crossing of the dividing line (the centre enters the target
+  // lane), or the start of the lateral action (ActionStart). On highD a fifth of the lateral
+  // actions start while a vehicle is still alongside in the target lane: drivers drift towards
+  // the line while they wait, so the action start is not yet the decision.
+  bool at_crossing = true;
+  // The window before that moment in which the lane changer is taken to be looking for a gap:
+  // the adjacent gaps it let pass there are its rejected gaps.
   double search_window_s = 5.0;
-  double lateral_speed_mps = 0.1;  // the action start (ActionStart)
+  double lateral_speed_mps = 0.1;  // the action start (ActionStart), when !at_crossing
   double max_lookback_s = 10.0;
 };
 
 // One observation per crossing between main lanes: the target lane's lead and lag bumper gaps at
-// the action start (accepted; +infinity where that lane holds nobody ahead or behind), and at
-// every frame of the search window where the adjacent pair (lead, lag) was another pair than the
-// accepted one, that frame's gaps (rejected). Frames where the subject was not yet beside the
-// target lane's pair, or the target lane did not exist, give nothing.
+// the moment the gap is taken (accepted; +infinity where that lane holds nobody ahead or behind),
+// and at every frame of the search window where the adjacent pair (lead, lag) was another pair
+// than the accepted one, that frame's gaps (rejected). Frames where the target lane did not
+// exist give nothing.
 std::vector<GapObservation> GapObservations(const TrafficIndex& index,
                                             std::span<const LaneCrossing> crossings,
                                             const GapObservationOptions& options = {});

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "mpdm/calibration/calibration.h"
+#include "mpdm/calibration/highd_calibration.h"
 #include "mpdm/calibration/validation.h"
 
 namespace mpdm {
@@ -13,6 +14,14 @@ namespace mpdm {
 // and the validation section when `validation` is given.
 std::string CalibrationMarkdown(const CalibrationResult& result,
                                 const ValidationResult* validation);
+
+// The text of docs/calibration-highd.md: the recordings read, every highD fit with its data,
+// method and error, the resulting population, and, when given, the validation against the
+// held-out recordings: generated traffic with the fitted population (`calibrated`) side by side
+// with the same scenario driven by today's population (`baseline`, may be null).
+std::string HighDCalibrationMarkdown(const HighDCalibrationResult& result,
+                                     const ValidationResult* calibrated,
+                                     const ValidationResult* baseline);
 
 // The validation section of docs/calibration.md (starts with a "## Validation" heading).
 std::string ValidationMarkdown(const ValidationResult& result);

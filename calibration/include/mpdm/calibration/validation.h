@@ -60,6 +60,17 @@ struct GeneratedSampleOptions {
 TrafficSamples TrafficSamplesFromTable(const NgsimTable& table,
                                        const GeneratedSampleOptions& options = {});
 
+// The statistics of recordings of full traffic (highD, or a generated table built into
+// recordings), with one definition for both sides of a comparison:
+//   - speed: the tracks' vx; time headway: bumper gap to the nearest vehicle ahead in the lane
+//     over the speed (highD's thw), where there is one and the speed exceeds 1 m/s;
+//   - lane changes: FindLaneCrossings, each fitted by AnalyseLaneChanges (accepted fits: duration
+//     and lateral speed at the crossing);
+//   - accepted gaps: GapObservations' accepted lead and lag gaps where both are finite;
+//   - lane: the main lane of every track point; vehicle-km: the distance covered by every track.
+TrafficSamples TrafficSamplesFromRecordings(std::span<const Recording> recordings,
+                                            const GeneratedSampleOptions& options = {});
+
 struct ComparedStatistic {
   std::string name;  // "speed"
   std::string unit;  // "m/s"

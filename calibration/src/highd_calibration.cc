@@ -1,0 +1,303 @@
+#include "mpdm/calibration/highd_calibration.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <iterator>
+#include <numbers>
+#include <sstream>
+
+#include "mpdm/calibration/validation.h"
+#include "mpdm/common/error.h"
+#include "mpdm/traffic/generator.h"
+#include "mpdm/traffic/scenario.h"
+
+namespace mpdm {
+namespace {
+
+void Report(const CalibrationProgress& progress, std::string_view stage, std::size_t done,
+            std::size_t total) {
+  if (progress) progress(stage, done, total);
+}
+
+double SectionEnd(const Road& road) {
+  double end = 0;
+  for (const Lane& l : road.lanes()) end = std::max(end, l.s_end);
+  return end;
+}
+
+// Free driving: nothing ahead in the lane within the time gap, where the section ahead is long
+// enough to have shown it. One mean speed per vehicle, so long tracks do not weigh more.
+void AddFreeSpeeds(const TrafficIndex& index, double free_time_gap_s, double free_distance_m,
+                   std::vector<double>& cars, std::vector<double>& trucks) {
+  const Recording& rec = index.recording();
+  const double end = SectionEnd(rec.road);
+  for (std::size_t ti = 0; ti < rec.tracks.size(); ++ti) {
+    const Track& t = rec.tracks[ti];
+    double sum = 0;
+    std::size_t n = 0;
+    for (const TrackPoint& p : t.points) {
+      const double reach = std::max(free_time_gap_s * p.vx, free_distance_m);
+      if (!rec.road.IsMain(p.lane_id) || p.x + 0.5 * t.length + reach > end) continue;
+      const auto lead = index.Ahead(p.frame, p.lane_id, p.x, ti);
+      if (lead && index.BumperGap({ti, &p}, *lead) <= reach) continue;
+      sum += p.vx;
+      ++n;
+    }
+    if (n >= 10) (t.vehicle_class == 3 ? trucks : cars).push_back(sum / static_cast<double>(n));
+  }
+}
+
+// Vehicle-km per (class, lane).
+struct LaneKm {
+  std::vector<int> lanes;
+  std::vector<std::array<double, 2>> km;
+  void Add(const Recording& rec) {
+    for (const Track& t : rec.tracks) {
+      const std::size_t cls = t.vehicle_class == 3 ? 1 : 0;
+      for (std::size_t i = 1; i < t.points.size(); ++i) {
+        const int lane = t.points[i].lane_id;
+        if (!rec.road.IsMain(lane)) continue;
+        auto it = std::find(lanes.begin(), lanes.end(), lane);
+        if (it == lanes.end()) {
+          lanes.push_back(lane);
+          km.push_back({0, 0});
+          it = lanes.end() - 1;
+        }
+        km[static_cast<std::size_t>(it - lanes.begin())][cls] +=
+            std::fabs(t.points[i].x - t.points[i - 1].x) / 1000.0;
+      }
+    }
+  }
+};
+
+// A fitted log-normal truncated to its central 90 %: a critical gap beyond its 95 % quantile is
+// a driver who never changes lanes, which the lane-change rates, not the gaps, should produce.
+Distribution LogNormalOfFit(double mu, double sigma) {
+  const double mean = std::exp(mu + 0.5 * sigma * sigma);
+  const double sd = mean * std::sqrt(std::expm1(sigma * sigma));
+  const double z = 1.6448536269514722;  // the 5 % and 95 % quantiles: mu -+ z sigma
+  return Distribution::LogNormal(mean, sd, std::exp(mu - z * sigma), std::exp(mu + z * sigma));
+}
+
+// Desired-speed factors: a normal about 1 (the median free speed) with the spread of the
+// interquartile range, truncated to the central 95 %; robust to the few slow "free" vehicles
+// that are held up by traffic beyond the section.
+Distribution FactorOf(std::vector<double> factors) {
+  const Summary s = Summarise(factors);
+  const double sd = (s.p75 - s.p25) / 1.349;
+  return Distribution::Normal(1.0, sd, Percentile(factors, 0.025), Percentile(factors, 0.975));
+}
+
+}  // namespace
+
+HighDCalibrationResult CalibrateOnRecordings(std::span<const Recording> fit,
+                                             std::span<const Recording> validation,
+                                             const CalibrationProgress& progress,
+                                             const HighDCalibrationOptions& options) {
+  CheckArgument(!fit.empty(), "fit", "needs at least one recording");
+  HighDCalibrationResult result;
+  HighDCalibrationReport& report = result.report;
+  report.options = options;
+  report.rates.density_edges = options.density_edges;
+
+  std::vector<CarFollowingEpisode> episodes;
+  std::vector<GapObservation> gaps;
+  std::vector<std::vector<double>> wander;
+  std::vector<LaneChangeObservation> lane_changes;
+  std::vector<double> free_cars, free_trucks;
+  LaneKm lane_km;
+  double wander_dt = 0;
+  std::size_t vehicles = 0, trucks = 0;
+  for (std::size_t r = 0; r < fit.size(); ++r) {
+    Report(progress, "measuring the highD recordings", r, fit.size());
+    const Recording& rec = fit[r];
+    const TrafficIndex index(rec);
+    const std::vector<LaneCrossing> crossings = FindLaneCrossings(rec);
+    std::vector<CarFollowingEpisode> e = FollowingEpisodes(index, options.following);
+    std::move(e.begin(), e.end(), std::back_inserter(episodes));
+    std::vector<GapObservation> g = GapObservations(index, crossings, options.gaps);
+    std::move(g.begin(), g.end(), std::back_inserter(gaps));
+    const double dt = LaneKeepingOffsetStep(rec);
+    if (wander_dt > 0 && std::fabs(dt - wander_dt) > 1e-9) {
+      throw InputError("calibration: the highD recordings mix frame rates (" + rec.source + ")");
+    }
+    wander_dt = dt;
+    std::vector<std::vector<double>> w = LaneKeepingOffsets(rec, crossings, options.wander);
+    std::move(w.begin(), w.end(), std::back_inserter(wander));
+    std::vector<LaneChangeObservation> lc = AnalyseLaneChanges(rec, crossings, options.lane_change);
+    std::move(lc.begin(), lc.end(), std::back_inserter(lane_changes));
+    AccumulateLaneChangeRates(index, crossings, report.rates);
+    AddFreeSpeeds(index, options.free_time_gap_s, options.free_distance_m, free_cars, free_trucks);
+    lane_km.Add(rec);
+    for (const Track& t : rec.tracks) {
+      ++vehicles;
+      trucks += t.vehicle_class == 3 ? 1 : 0;
+    }
+  }
+  Report(progress, "measuring the highD recordings", fit.size(), fit.size());
+
+  report.idm = FitIdmPopulation(episodes, options.idm, progress);
+  Report(progress, "fitting critical gaps and wander", 0, 1);
+  report.gap_observations = gaps.size();
+  report.critical_gaps = FitCriticalGaps(gaps);
+  std::vector<double> lead, lag;
+  for (const GapObservation& o : gaps) {
+    if (std::isfinite(o.accepted.lead_m)) lead.push_back(o.accepted.lead_m);
+    if (std::isfinite(o.accepted.lag_m)) lag.push_back(o.accepted.lag_m);
+  }
+  report.accepted_lead = FitLogNormal(lead);
+  report.accepted_lag = FitLogNormal(lag);
+  report.wander = FitAr1(wander, wander_dt);
+  report.lane_changes = SummariseLaneChanges(lane_changes);
+  Report(progress, "fitting critical gaps and wander", 1, 1);
+  if (report.lane_changes.accepted < 10 || free_cars.size() < 10) {
+    throw InputError("calibration: too few fitted lane changes (" +
+                     std::to_string(report.lane_changes.accepted) + ") or free-driving cars (" +
+                     std::to_string(free_cars.size()) + ") in the highD recordings");
+  }
+
+  FreeSpeedFit& fs = report.free_speed;
+  fs.car_mps = Summarise(free_cars);
+  fs.truck_mps = Summarise(free_trucks);
+  fs.truck_share = vehicles > 0 ? static_cast<double>(trucks) / static_cast<double>(vehicles) : 0;
+  std::vector<std::size_t> order(lane_km.lanes.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return lane_km.lanes[a] < lane_km.lanes[b]; });
+  double car_km = 0, truck_km = 0;
+  for (const auto& k : lane_km.km) {
+    car_km += k[0];
+    truck_km += k[1];
+  }
+  for (std::size_t i : order) {
+    fs.lanes.push_back(lane_km.lanes[i]);
+    fs.car_lane_share.push_back(car_km > 0 ? lane_km.km[i][0] / car_km : 0);
+    fs.truck_lane_share.push_back(truck_km > 0 ? lane_km.km[i][1] / truck_km : 0);
+  }
+
+  Report(progress, "measuring real traffic for the validation", 0, 1);
+  result.fit_samples = TrafficSamplesFromRecordings(fit);
+  if (!validation.empty()) result.validation_samples = TrafficSamplesFromRecordings(validation);
+  Report(progress, "measuring real traffic for the validation", 1, 1);
+
+  // --- The population.
+  DriverPopulation& p = result.population;
+  p = DefaultPopulation();
+  p.time_gap_s = LogNormalOf(report.idm.T);
+  p.jam_distance_m = LogNormalOf(report.idm.s0);
+  p.max_accel = LogNormalOf(report.idm.a);
+  p.comfortable_decel = LogNormalOf(report.idm.b);
+  p.idm_delta = options.idm.idm.lower.delta;
+  // IDM drives free at v0: the free speeds are the desired speeds, relative to the cars' median.
+  result.reference_speed_mps = fs.car_mps.median;
+  std::vector<double> factors;
+  for (double v : free_cars) factors.push_back(v / fs.car_mps.median);
+  p.desired_speed_factor = FactorOf(std::move(factors));
+  if (fs.truck_mps.n >= 10) p.truck_speed_factor = fs.truck_mps.median / fs.car_mps.median;
+  if (!options.speed_scenario.empty()) {
+    Report(progress, "correcting desired speeds by simulation", 0, 1);
+    ScenarioSpec scenario = MakeScenario(options.speed_scenario);
+    scenario.free_flow_speed = result.reference_speed_mps;
+    GeneratorOptions g;
+    g.minutes = options.speed_scenario_minutes;
+    g.population = p;
+    const std::vector<Recording> simulated = BuildRecordings(GenerateTraffic(scenario, g).table);
+    std::vector<double> sim_cars, sim_trucks;
+    for (const Recording& rec : simulated) {
+      AddFreeSpeeds(TrafficIndex(rec), options.free_time_gap_s, options.free_distance_m, sim_cars,
+                    sim_trucks);
+    }
+    if (sim_cars.size() >= 10) {
+      fs.simulated_car_median_mps = Summarise(sim_cars).median;
+      fs.correction = result.reference_speed_mps / fs.simulated_car_median_mps;
+      Distribution& f = p.desired_speed_factor;
+      f = Distribution::Normal(f.mean * fs.correction, f.stddev * fs.correction,
+                               f.min * fs.correction, f.max * fs.correction);
+    }
+    Report(progress, "correcting desired speeds by simulation", 1, 1);
+  }
+  const CriticalGapParams& c = report.critical_gaps.params;
+  p.min_lead_gap_m = LogNormalOfFit(c.lead_mu, c.lead_sigma);
+  p.min_lag_gap_m = LogNormalOfFit(c.lag_mu, c.lag_sigma);
+  std::vector<double> durations;
+  for (const LaneChangeObservation& o : lane_changes) {
+    if (o.accepted) durations.push_back(o.fit.DurationS());
+  }
+  p.lane_change_duration_s = NormalOf(durations);
+  // The generator's wander is a sinusoid per driver: its amplitude gives the AR(1)'s stationary
+  // sd (a sinusoid of amplitude A has sd A / sqrt 2), its period the correlation time (a cosine
+  // falls to 1/e after acos(1/e) / (2 pi) = 0.19 of its period).
+  // A stretch that only drifts (phi >= 1: no mean reversion within it) gives the sd about the
+  // stretches' means and a correlation time of their mean duration, a lower bound.
+  const Ar1Fit& w = report.wander;
+  const bool stationary = w.phi < 1;
+  const double sd = stationary ? w.StationarySd() : w.centred_sd_m;
+  const double correlation_s = stationary ? w.CorrelationTimeS() : w.mean_duration_s;
+  p.wander_amplitude_m = std::numbers::sqrt2 * sd;
+  p.wander_period_s =
+      std::max(1.0, correlation_s * 2 * std::numbers::pi / std::acos(1 / std::numbers::e));
+  // highD's positions are smoothed by its own processing: no measurement noise to copy.
+  p.noise_longitudinal_m = 0.0;
+  p.noise_lateral_m = 0.0;
+  std::ostringstream prov;
+  prov << "mpdm calibrate on highD recordings (non-commercial research use only, as highD): IDM "
+       << "(T, s0, a, b) from " << report.idm.kept << " of " << report.idm.episodes_fitted
+       << " car-following episodes with the real leader; desired speeds from " << free_cars.size()
+       << " free-driving cars (reference " << FormatFixed(result.reference_speed_mps, 1)
+       << " m/s) and " << free_trucks.size() << " trucks; critical gaps by maximum likelihood from "
+       << report.critical_gaps.drivers << " lane changes with their rejected gaps; "
+       << "lane_change_duration_s from " << durations.size() << " logistic fits; wander from an "
+       << "AR(1) fit to " << report.wander.series << " lane-keeping stretches; MOBIL: literature "
+       << "defaults";
+  p.provenance = prov.str();
+  return result;
+}
+
+HighDCalibrationResult CalibrateHighD(const std::string& data_dir,
+                                      const CalibrationSources& sources,
+                                      const CalibrationProgress& progress,
+                                      const HighDCalibrationOptions& options) {
+  if (sources.highd.fit.empty()) {
+    throw InputError("calibration: the sources name no highD recordings to fit ('highd.fit')");
+  }
+  std::vector<Recording> fit, validation;
+  std::vector<HighDRecordingCount> counts;
+  const std::size_t files = sources.highd.fit.size() + sources.highd.validation.size();
+  std::size_t done = 0;
+  const auto read = [&](const std::string& rel, const char* role, std::vector<Recording>& into) {
+    Report(progress, "reading the highD recordings", done++, files);
+    const std::string path = (std::filesystem::path(data_dir) / rel).string();
+    for (Recording& rec : LoadRecordings(path)) {
+      if (rec.format != RecordingFormat::kHighD) {
+        throw FileError(path, 0, "is not a highD tracks file");
+      }
+      HighDRecordingCount n;
+      n.file = rel;
+      n.direction = rec.driving_direction;
+      n.role = role;
+      n.tracks = rec.tracks.size();
+      for (const Track& t : rec.tracks) {
+        n.trucks += t.vehicle_class == 3 ? 1 : 0;
+        n.vehicle_km += std::fabs(t.points.back().x - t.points.front().x) / 1000.0;
+      }
+      n.crossings = FindLaneCrossings(rec).size();
+      n.duration_s = rec.duration_s();
+      for (const Lane& l : rec.road.lanes()) n.main_lanes += l.kind == LaneKind::kMain ? 1 : 0;
+      counts.push_back(n);
+      into.push_back(std::move(rec));
+    }
+  };
+  for (const std::string& rel : sources.highd.fit) read(rel, "fit", fit);
+  for (const std::string& rel : sources.highd.validation) read(rel, "validation", validation);
+  Report(progress, "reading the highD recordings", files, files);
+  HighDCalibrationResult result = CalibrateOnRecordings(fit, validation, progress, options);
+  result.report.data_dir = data_dir;
+  result.report.description = sources.highd.description;
+  result.report.recordings = std::move(counts);
+  result.fit_samples.description = "highD " + sources.highd.description;
+  result.validation_samples.description = "held-out highD recordings";
+  return result;
+}
+
+}  // namespace mpdm
