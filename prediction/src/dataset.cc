@@ -51,6 +51,12 @@ ObservedState RecordedFrame(const Road& road, const TrackPoint& p) {
 
 bool OnMainLane(const Road& road, const TrackPoint& p) { return road.IsMain(p.lane_id); }
 
+// Tracks as short as highD's: highD files, and the generator's imitation of their 420 m section
+// (traffic/scenario.h highd-*), whose samples must follow the same rules to be comparable.
+bool HighDLike(const Recording& r) {
+  return r.format == RecordingFormat::kHighD || r.location == "highd-sim";
+}
+
 // Split of every vehicle of a recording: sorted by Vehicle_ID, first 70 % train, next 10 %
 // validation, the rest test. A highD recording is one file for both driving directions (two
 // Recordings): its vehicles are ranked together.
@@ -222,7 +228,7 @@ BehaviorDataset BehaviorDataset::Build(std::vector<Recording> recordings,
     const Recording& rec = ds.recordings_[r];
     if (rec.tracks.empty()) continue;
     const std::map<std::int64_t, Split> split = SplitVehicles(ds.recordings_, rec, options);
-    const EventRules& rules = rec.format == RecordingFormat::kHighD ? kHighDRules : kNgsimRules;
+    const EventRules& rules = HighDLike(rec) ? kHighDRules : kNgsimRules;
     // Every crossing (ramps included) bounds the LK stretches; main-lane ones make LC events.
     std::vector<std::vector<LaneCrossing>> crossings(rec.tracks.size());
     for (const LaneCrossing& c : FindLaneCrossings(rec, false, options.recording)) {

@@ -208,6 +208,24 @@ TEST(BehaviorDatasetHighDTest, AnLcEventNeedsSixSecondsBeforeAndOneAfter) {
   EXPECT_NEAR(four.front()->ttlc, 8.0f, 1e-5);
 }
 
+TEST(BehaviorDatasetHighDTest, GeneratedHighDLikeTrafficFollowsTheHighDRules) {
+  // The same vehicles in an NGSIM-format recording of the generator's highD-like section.
+  const auto events_of = [](const char* location) {
+    SceneBuilder b;
+    b.Vehicle(1, 1, 85, 0, ChangeLeftAt(71));  // 7 s before: a highD event, too short for NGSIM
+    Recording rec = b.Build();
+    rec.location = location;
+    std::size_t lc = 0;
+    const BehaviorDataset ds = BehaviorDataset::Build({rec}, {});
+    for (const BehaviorEvent& e : ds.events()) {
+      lc += e.type == EventType::kLaneChange ? 1 : 0;
+    }
+    return lc;
+  };
+  EXPECT_EQ(events_of("highd-sim"), 1u);
+  EXPECT_EQ(events_of("us-101-sim"), 0u);
+}
+
 TEST(BehaviorDatasetHighDTest, LaneKeepSamplesKeepFourSecondsOfFutureAndAtMostEighty) {
   SceneBuilder b(RecordingFormat::kHighD);
   b.Vehicle(1, 1, 120, 0, Keep(2));    // 12 s: frames 21 .. 120 - 40 = 80

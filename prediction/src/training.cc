@@ -136,6 +136,9 @@ TrainingDataProvenance DescribeTrainingData(const BehaviorDataset& dataset) {
     if (r.format == RecordingFormat::kHighD) {
       highd = true;
       files["highD (real)"].insert(name);
+    } else if (r.location == "highd-sim") {
+      highd = true;  // generated with the population fitted to highD: highD's terms
+      files["generated traffic (highD-fitted population)"].insert(name);
     } else if (r.location.ends_with("-sim")) {
       files["generated traffic"].insert(name);
     } else {

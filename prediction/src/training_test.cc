@@ -172,6 +172,14 @@ TEST(TrainingTest, ProvenanceNamesTheDataAndHighDsTerms) {
   const TrainingDataProvenance n = DescribeTrainingData(BehaviorDataset::Build(recs, {}));
   EXPECT_EQ(n.trained_on, "NGSIM (real, us-101): us101_a.csv (training split)");
   EXPECT_THAT(n.terms, Not(HasSubstr("highD")));
+
+  // Traffic generated with the population fitted to highD carries highD's terms.
+  recs.resize(0);
+  recs.push_back(recording(RecordingFormat::kNgsim, "out/highd-free-seed1.csv", "highd-sim"));
+  const TrainingDataProvenance g = DescribeTrainingData(BehaviorDataset::Build(recs, {}));
+  EXPECT_EQ(g.trained_on,
+            "generated traffic (highD-fitted population): highd-free-seed1.csv (training split)");
+  EXPECT_THAT(g.terms, HasSubstr("non-commercial research use only"));
 }
 
 // Rewrites the "normalization" metadata of a model file through `edit`.
@@ -186,8 +194,8 @@ void EditNormalization(const std::string& path, const auto& edit) {
 // The step on two replicas (half the batch each, gradients summed) moves the weights as the
 // step on one does: the loss's denominator is the whole batch's on both halves.
 TEST(TrainingStepTest, TwoReplicasTakeTheStepOfOne) {
-  const BehaviorNetConfig small{.encoding = 8, .piu = 8, .niu_hidden = 16, .niu_output = 8,
-                                .decoder_hidden = 8};
+  const BehaviorNetConfig small{
+      .encoding = 8, .piu = 8, .niu_hidden = 16, .niu_output = 8, .decoder_hidden = 8};
   const BehaviorBatch batch = SyntheticBehaviorBatch(10, 4);
   const std::vector<float> weights = {1, 2, 1, 0.5f, 1, 1, 3, 1, 1, 1};
   auto one = MakeBehaviorNet<float>("vbin", small, 5);
