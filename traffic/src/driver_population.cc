@@ -163,6 +163,8 @@ nlohmann::json ToJson(const DriverPopulation& p) {
           {"min_lag_gap_m", DistributionJson(p.min_lag_gap_m)},
           {"truck_speed_factor", p.truck_speed_factor},
           {"lane_change_duration_s", DistributionJson(p.lane_change_duration_s)},
+          {"lane_offset_mean_m", p.lane_offset_mean_m},
+          {"lane_offset_sd_m", p.lane_offset_sd_m},
           {"wander_amplitude_m", p.wander_amplitude_m},
           {"wander_period_s", p.wander_period_s},
           {"noise_longitudinal_m", p.noise_longitudinal_m},
@@ -190,6 +192,14 @@ DriverPopulation PopulationFromJson(const nlohmann::json& j) {
     throw InputError("population: key 'truck_speed_factor' must be in (0, 1.5]");
   }
   p.lane_change_duration_s = DistributionFrom(j, "lane_change_duration_s");
+  if (j.contains("lane_offset_mean_m")) p.lane_offset_mean_m = Number(j, "lane_offset_mean_m");
+  if (j.contains("lane_offset_sd_m")) p.lane_offset_sd_m = Number(j, "lane_offset_sd_m");
+  if (!(std::fabs(p.lane_offset_mean_m) <= 0.5)) {
+    throw InputError("population: key 'lane_offset_mean_m' must be within 0.5 m of 0");
+  }
+  if (!(p.lane_offset_sd_m >= 0 && p.lane_offset_sd_m <= 1.0)) {
+    throw InputError("population: key 'lane_offset_sd_m' must be in [0, 1]");
+  }
   p.wander_amplitude_m = Number(j, "wander_amplitude_m");
   p.wander_period_s = Number(j, "wander_period_s");
   p.noise_longitudinal_m = Number(j, "noise_longitudinal_m");

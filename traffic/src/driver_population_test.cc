@@ -92,6 +92,8 @@ DriverPopulation NonDefaultPopulation() {
   p.min_lag_gap_m = Distribution::LogNormal(4.1, 2.1, 1.4, 12.5);
   p.truck_speed_factor = 0.71;
   p.lane_change_duration_s = Distribution::Normal(4.8, 2.5, 2.0, 10.6);
+  p.lane_offset_mean_m = -0.1;
+  p.lane_offset_sd_m = 0.27;
   p.wander_amplitude_m = 0.2;
   p.wander_period_s = 10.0;
   p.noise_longitudinal_m = 0.035;
@@ -123,6 +125,8 @@ void ExpectSame(const DriverPopulation& a, const DriverPopulation& b) {
   ExpectSame(a.min_lag_gap_m, b.min_lag_gap_m);
   EXPECT_EQ(a.truck_speed_factor, b.truck_speed_factor);
   ExpectSame(a.lane_change_duration_s, b.lane_change_duration_s);
+  EXPECT_EQ(a.lane_offset_mean_m, b.lane_offset_mean_m);
+  EXPECT_EQ(a.lane_offset_sd_m, b.lane_offset_sd_m);
   EXPECT_EQ(a.wander_amplitude_m, b.wander_amplitude_m);
   EXPECT_EQ(a.wander_period_s, b.wander_period_s);
   EXPECT_EQ(a.noise_longitudinal_m, b.noise_longitudinal_m);
@@ -163,6 +167,11 @@ TEST(PopulationJsonTest, MissingKeyIsNamed) {
   j.erase("truck_speed_factor");
   EXPECT_EQ(PopulationFromJson(j).truck_speed_factor, 0.92);
   j["truck_speed_factor"] = 0.0;
+  EXPECT_THROW(PopulationFromJson(j), InputError);
+  j = ToJson(NonDefaultPopulation());
+  j.erase("lane_offset_sd_m");
+  EXPECT_EQ(PopulationFromJson(j).lane_offset_sd_m, 0.0);
+  j["lane_offset_sd_m"] = -0.1;
   EXPECT_THROW(PopulationFromJson(j), InputError);
 }
 

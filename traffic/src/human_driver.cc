@@ -249,6 +249,8 @@ void Validate(const HumanDriverParams& p) {
   CheckArgument(std::isfinite(p.wander_amplitude_m) && p.wander_amplitude_m >= 0,
                 "wander_amplitude_m", "must be >= 0");
   CheckArgument(std::isfinite(p.wander_phase), "wander_phase", "must be finite");
+  CheckArgument(std::isfinite(p.lane_offset_m) && std::fabs(p.lane_offset_m) <= 1.5,
+                "lane_offset_m", "must be within 1.5 m of the lane centre");
   CheckArgument(std::isfinite(p.cooldown_s) && p.cooldown_s >= 0, "cooldown_s", "must be >= 0");
   CheckArgument(p.decision_offset_s >= 0 && p.decision_offset_s < p.decision_interval_s,
                 "decision_offset_s", "must be in [0, decision_interval_s)");
@@ -308,6 +310,14 @@ HumanDriverParams DrawHumanDriverParams(const DriverPopulation& population, doub
   // on into the next lane. The duration still sets the path length (min_duration).
   h.policy.path.max_lateral_accel =
       std::max(kMinLateralAccel, 4.0 * lane_width / (duration * duration));
+  // Drawn last and only when the population has one, so that populations without it draw
+  // exactly as before.
+  if (population.lane_offset_sd_m > 0) {
+    const double mean = population.lane_offset_mean_m, sd = population.lane_offset_sd_m;
+    h.lane_offset_m = Distribution::Normal(mean, sd, mean - 2 * sd, mean + 2 * sd).Sample(rng);
+  } else {
+    h.lane_offset_m = population.lane_offset_mean_m;
+  }
   h.wander_amplitude_m = population.wander_amplitude_m * amplitude_scale;
   h.wander_period_s = population.wander_period_s * period_scale;
   return h;
@@ -379,8 +389,9 @@ double HumanDriver::DesiredSpeed(double s, double t) const {
 double HumanDriver::Wander(double t, double speed) const {
   const double w = kTwoPi / params_.wander_period_s;
   const double phi = params_.wander_phase;
-  return params_.wander_amplitude_m * std::min(1.0, speed / kFullWanderSpeed) *
-         (0.85 * std::sin(w * t + phi) + 0.15 * std::sin(2.7 * w * t + 2.0 * phi + 1.0));
+  return params_.lane_offset_m +
+         params_.wander_amplitude_m * std::min(1.0, speed / kFullWanderSpeed) *
+             (0.85 * std::sin(w * t + phi) + 0.15 * std::sin(2.7 * w * t + 2.0 * phi + 1.0));
 }
 
 HumanDriver::Need HumanDriver::ComputeNeed(const World& world, std::size_t self, int lane) {

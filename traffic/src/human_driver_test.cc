@@ -159,6 +159,34 @@ TEST(HumanDriverTest, FollowsASlowerLeaderWithoutOverBraking) {
   EXPECT_GT(hardest, -4.0);
 }
 
+TEST(HumanDriverTest, SteadyLaneOffsetsAndTruckSpeedsFollowThePopulation) {
+  DriverPopulation population;
+  population.lane_offset_mean_m = -0.1;
+  population.lane_offset_sd_m = 0.3;
+  population.truck_speed_factor = 0.7;
+  population.desired_speed_factor = Distribution::Constant(1.0);
+  std::mt19937_64 rng(5), plain_rng(5);
+  const DriverPopulation plain;
+  double sum = 0, sum2 = 0;
+  constexpr int kDraws = 2000;
+  for (int i = 0; i < kDraws; ++i) {
+    const HumanDriverParams h =
+        DrawHumanDriverParams(population, 30.0, VehicleClass::kTruck, kLaneWidth, rng);
+    sum += h.lane_offset_m;
+    sum2 += h.lane_offset_m * h.lane_offset_m;
+    ASSERT_LE(std::fabs(h.lane_offset_m + 0.1), 0.6 + 1e-12);  // truncated at 2 sd
+    ASSERT_DOUBLE_EQ(h.policy.idm.v0, 30.0 * 0.7);
+    // Without a lane offset nothing is drawn for it: the drivers of older populations stay.
+    const HumanDriverParams p =
+        DrawHumanDriverParams(plain, 30.0, VehicleClass::kAuto, kLaneWidth, plain_rng);
+    ASSERT_EQ(p.lane_offset_m, 0.0);
+  }
+  const double mean = sum / kDraws;
+  EXPECT_NEAR(mean, -0.1, 0.02);
+  // A normal truncated at 2 sd keeps 1 - 4 phi(2) / (2 Phi(2) - 1) = 77.4 % of its variance.
+  EXPECT_NEAR(std::sqrt(sum2 / kDraws - mean * mean), 0.3 * std::sqrt(0.774), 0.01);
+}
+
 TEST(HumanDriverTest, DrawnParametersFollowThePopulationAndTheDuration) {
   const DriverPopulation population;
   std::mt19937_64 rng(42);

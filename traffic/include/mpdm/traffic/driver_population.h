@@ -48,6 +48,10 @@ struct DriverPopulation {
   double truck_speed_factor = 0.92;
   // Lane-change execution.
   Distribution lane_change_duration_s = Distribution::Normal(4.5, 1.2, 2.5, 8.0);
+  // A driver's steady offset from the lane centre (m, positive left): normal with this mean and
+  // sd, truncated at 2 sd. Optional in the JSON file (default 0, 0: every driver centred).
+  double lane_offset_mean_m = 0.0;
+  double lane_offset_sd_m = 0.0;
   // In-lane lateral wander (sinusoid-like, m and s) and NGSIM-like measurement noise (m).
   double wander_amplitude_m = 0.25;
   double wander_period_s = 12.0;

@@ -70,6 +70,7 @@ struct HumanDriverParams {
   MobilParams mobil;
   double desired_speed_factor = 1.0;  // scales a SpeedCap like the free desired speed
   double lane_change_duration_s = 4.5;
+  double lane_offset_m = 0.0;        // steady offset of the target from the lane centre (left +)
   double wander_amplitude_m = 0.25;  // lateral offset of the target from the lane centre
   double wander_period_s = 12.0;
   double wander_phase = 0.0;  // rad
