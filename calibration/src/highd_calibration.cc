@@ -225,18 +225,17 @@ HighDCalibrationResult CalibrateOnRecordings(std::span<const Recording> fit,
     if (o.accepted) durations.push_back(o.fit.DurationS());
   }
   p.lane_change_duration_s = NormalOf(durations);
-  // The generator's wander is a sinusoid per driver: its amplitude gives the AR(1)'s stationary
-  // sd (a sinusoid of amplitude A has sd A / sqrt 2), its period the correlation time (a cosine
-  // falls to 1/e after acos(1/e) / (2 pi) = 0.19 of its period).
-  // A stretch that only drifts (phi >= 1: no mean reversion within it) gives the sd about the
-  // stretches' means and a correlation time of their mean duration, a lower bound.
+  // The generator's wander is a sinusoid per driver, which can match two moments of the fitted
+  // process: the sd of the offset (amplitude sqrt 2 sd) and the sd of the lateral speed at the
+  // file's rate, sd sqrt(2 (1 - phi)) / dt for an AR(1) (period 2 pi sd / that). A stretch that
+  // only drifts (phi >= 1) gives the sd about the stretches' means and the speed of its steps.
   const Ar1Fit& w = report.wander;
-  const bool stationary = w.phi < 1;
-  const double sd = stationary ? w.StationarySd() : w.centred_sd_m;
-  const double correlation_s = stationary ? w.CorrelationTimeS() : w.mean_duration_s;
+  const double sd = w.phi < 1 ? w.StationarySd() : w.centred_sd_m;
+  const double speed_sd = w.phi < 1 ? sd * std::sqrt(2 * (1 - w.phi)) / w.dt : w.sigma_e / w.dt;
+  p.lane_offset_mean_m = w.mean_removed_m;
+  p.lane_offset_sd_m = w.offset_sd_m;
   p.wander_amplitude_m = std::numbers::sqrt2 * sd;
-  p.wander_period_s =
-      std::max(1.0, correlation_s * 2 * std::numbers::pi / std::acos(1 / std::numbers::e));
+  p.wander_period_s = speed_sd > 0 ? std::max(1.0, 2 * std::numbers::pi * sd / speed_sd) : 60.0;
   // highD's positions are smoothed by its own processing: no measurement noise to copy.
   p.noise_longitudinal_m = 0.0;
   p.noise_lateral_m = 0.0;

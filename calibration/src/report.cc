@@ -386,10 +386,16 @@ std::string HighDCalibrationMarkdown(const HighDCalibrationResult& result,
      << Fmt(w.CorrelationTimeS(), 1) << " | " << Fmt(w.offset_sd_m, 3) << " |\n\n"
      << "Within the 13-20 s a vehicle is seen, its offset drifts slowly rather than weaving: the "
         "correlation time is longer than the stretches (and removing each stretch's mean biases "
-        "phi down, so it is longer still). The generator's wander is a sinusoid per driver; it "
-        "gets amplitude sqrt(2) x stationary sd and a period at which a cosine falls to 1/e "
-        "after the correlation time: wander_amplitude_m "
+        "phi down, so it is longer still), while the small steps of the drift make lateral "
+        "speeds of about 0.1 m/s. The generator's wander is a sinusoid per driver; it matches the "
+        "two moments a sinusoid can: the sd of the offset (amplitude sqrt(2) x stationary sd) and "
+        "the sd of the lateral speed at the file's rate (sd x sqrt(2 (1 - phi)) / dt): "
+        "wander_amplitude_m "
      << Fmt(p.wander_amplitude_m, 3) << ", wander_period_s " << Fmt(p.wander_period_s, 1)
+     << ". The stretches' own mean offsets are each driver's steady place in its lane: "
+        "lane_offset_mean_m "
+     << Fmt(p.lane_offset_mean_m, 3) << " (negative: right of the centre), lane_offset_sd_m "
+     << Fmt(p.lane_offset_sd_m, 3)
      << ". Measurement noise is 0: highD's positions are smoothed by its own processing.\n\n";
 
   const LaneChangeRates& rates = r.rates;
@@ -425,6 +431,9 @@ std::string HighDCalibrationMarkdown(const HighDCalibrationResult& result,
         "bias, which set them in the generator, keep their literature values (a discrete-choice "
         "fit of MOBIL on these recordings is still to be done).\n\n";
 
+  md << "What the generated traffic is worth to a behaviour model trained on it alone, scored on "
+        "the real highD test sets, is in [results.md](results.md#the-sim-to-real-gap-on-highd-"
+        "generated-highd-like-traffic) (`scripts/train_generated_highd.sh`).\n\n";
   if (calibrated != nullptr) {
     md << "## Validation on the held-out recording\n\n"
        << "Real: " << calibrated->real_description

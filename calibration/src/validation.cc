@@ -251,12 +251,26 @@ TrafficSamples TrafficSamplesFromRecordings(std::span<const Recording> recording
     if (!out.description.empty()) out.description += ", ";
     out.description += rec.source;
     const TrafficIndex index(rec);
+    const std::vector<LaneCrossing> all_crossings = FindLaneCrossings(rec, /*main_only=*/false);
+    std::vector<std::vector<std::int32_t>> crossing_frames(rec.tracks.size());
+    for (const LaneCrossing& c : all_crossings) crossing_frames[c.track].push_back(c.frame);
+    constexpr std::int32_t kKeeperMargin = 50;  // 5 s
     for (std::size_t ti = 0; ti < rec.tracks.size(); ++ti) {
       const Track& t = rec.tracks[ti];
       out.vehicle_km += std::fabs(t.points.back().x - t.points.front().x) / 1000.0;
       for (const TrackPoint& p : t.points) {
         out.speed_mps.push_back(p.vx);
-        if (rec.road.IsMain(p.lane_id)) out.lane.push_back(p.lane_id);
+        if (rec.road.IsMain(p.lane_id)) {
+          out.lane.push_back(p.lane_id);
+          const auto& cf = crossing_frames[ti];
+          const bool keeping = std::none_of(cf.begin(), cf.end(), [&](std::int32_t f) {
+            return std::abs(f - p.frame) <= kKeeperMargin;
+          });
+          if (keeping && p.frame % 5 == 0) {
+            out.keeper_offset_m.push_back(p.y - rec.road.lane(p.lane_id).centre_offset(p.x));
+            out.keeper_lateral_speed_mps.push_back(p.vy);
+          }
+        }
         if (p.vx <= 1.0 || p.lane_id == 0) continue;
         if (const auto lead = index.Ahead(p.frame, p.lane_id, p.x, ti)) {
           const double gap = index.BumperGap({ti, &p}, *lead);
@@ -302,6 +316,10 @@ ValidationResult Validate(const TrafficSamples& real, const TrafficSamples& gene
   add("accepted lag gap", "m", real.accepted_lag_gap_m, generated.accepted_lag_gap_m);
   if (!real.lane.empty() && !generated.lane.empty()) {
     add("lane (1 = next to the median)", "", real.lane, generated.lane);
+    add("lane keepers' offset from the lane centre", "m", real.keeper_offset_m,
+        generated.keeper_offset_m);
+    add("lane keepers' lateral speed", "m/s", real.keeper_lateral_speed_mps,
+        generated.keeper_lateral_speed_mps);
   }
   v.real_lane_changes = real.lane_changes;
   v.generated_lane_changes = generated.lane_changes;

@@ -36,7 +36,10 @@ struct TrafficSamples {
   std::vector<double> lateral_speed_at_crossing_mps;
   std::vector<double> accepted_lead_gap_m;  // bumper gaps at the start of the lateral action
   std::vector<double> accepted_lag_gap_m;
-  std::vector<double> lane;      // main-lane id of every track point (full traffic only)
+  std::vector<double> lane;  // main-lane id of every track point (full traffic only)
+  // Lane keepers (main lane, 5 s from any crossing of the track), every 5th frame (full traffic
+  // only): offset from the lane centre (m, left +) and lateral speed (m/s).
+  std::vector<double> keeper_offset_m, keeper_lateral_speed_mps;
   std::size_t lane_changes = 0;  // crossings between main lanes
   double vehicle_km = 0;         // distance driven by all tracks
   double LaneChangesPerVehicleKm() const {

@@ -67,7 +67,9 @@ TrafficSamples TrafficSamplesFromTable(const NgsimTable& table,
 //   - lane changes: FindLaneCrossings, each fitted by AnalyseLaneChanges (accepted fits: duration
 //     and lateral speed at the crossing);
 //   - accepted gaps: GapObservations' accepted lead and lag gaps where both are finite;
-//   - lane: the main lane of every track point; vehicle-km: the distance covered by every track.
+//   - lane: the main lane of every track point; vehicle-km: the distance covered by every track;
+//   - lane keepers: offset from the lane centre and lateral speed, every 5th frame on a main lane
+//     5 s or more from any crossing of the track.
 TrafficSamples TrafficSamplesFromRecordings(std::span<const Recording> recordings,
                                             const GeneratedSampleOptions& options = {});
 
