@@ -12,6 +12,7 @@
 # whole; the real US-101 subsets; and the generated-traffic models (models/generated/) on the first
 # two, the sim-to-real gap.
 set -euo pipefail
+source "$(dirname "$0")/train_common.sh"
 build=${1:-build}
 mpdm="$build/bin/mpdm"
 data=${MPDM_DATA_DIR:-../shared/data}
@@ -24,16 +25,7 @@ for f in "${fit[@]}" "$data/highd/06_tracks.csv.gz"; do
 done
 kinds=(vbin vlstm slstm clstm simp)
 for model in ${MODELS:-${kinds[*]}}; do
-  if [ -f "models/$model.safetensors" ] && [ -z "${FORCE:-}" ]; then
-    echo "train_highd: models/$model.safetensors exists (FORCE=1 retrains)" >&2
-    continue
-  fi
-  echo "== train $model ($(date -u +%H:%M:%S), load $(cut -d' ' -f1-3 /proc/loadavg))" >&2
-  "$mpdm" train --model "$model" "${fit[@]}" --epochs "${EPOCHS:-10}" --stride "${STRIDE:-5}" \
-    --patience "${PATIENCE:-3}" --seed "${SEED:-1}" --checkpoint "$out/$model.ckpt" \
-    --curves "$out/$model.curves.csv" --out "models/$model.safetensors" 2> "$out/$model.log"
-  tail -1 "$out/$model.log" >&2
-  rm -f "$out/$model.ckpt" "$out/$model.ckpt".*
+  train_model "$mpdm" "$model" "models/$model.safetensors" "$out" "${fit[@]}"
 done
 bundled=() generated=()
 for model in "${kinds[@]}"; do
