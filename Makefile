@@ -37,13 +37,14 @@ bench: build
 
 # Unit tests under AddressSanitizer + UndefinedBehaviorSanitizer (integration tests too: they skip
 # themselves when the data directory is absent). Without the libtorch peer, whose library is not
-# instrumented.
+# instrumented, the slow-labelled tests, and the recorded closed loop on highD (350 s under the
+# sanitizers, 5 s in Release, where make test runs it).
 asan-test: setup
 	cmake -S . -B $(BUILD)-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DMPDM_SANITIZE=ON \
 	  -DMPDM_BUILD_BENCHMARKS=OFF -DMPDM_TORCH_PEER=OFF $(CMAKE_FLAGS)
 	cmake --build $(BUILD)-asan -j $(JOBS)
 	cd $(BUILD)-asan && LSAN_OPTIONS=suppressions=$(CURDIR)/scripts/lsan.supp \
-	  ctest --output-on-failure -j $(JOBS) -LE slow
+	  ctest --output-on-failure -j $(JOBS) -LE slow -E '^RecordedClosedLoopIntegrationTest\.'
 
 # Bounded libFuzzer runs of every fuzz target (scripts/fuzz.sh; FUZZ_SECONDS per target, default 30).
 FUZZ_SECONDS ?= 30

@@ -16,11 +16,12 @@ if(TARGET mpdm_prediction)
 endif()
 
 if(TARGET mpdm_closed_loop)
-  # Slow: about 350 s under the sanitizers, 5 s in Release; make asan-test skips the slow label.
+  # About 350 s under the sanitizers, 5 s in Release: make asan-test leaves it out by name
+  # (gtest_discover_tests cannot give a test two labels).
   mpdm_add_test(closed_loop_integration_test
     SOURCES closed_loop_integration_test.cc
     DEPS mpdm::closed_loop mpdm_test_support
-    LABELS integration slow)
+    LABELS integration)
   # The campaign script's GNU parallel sharding (skipped without highD data or GNU parallel).
   add_test(NAME highd_closed_loop_shards_test
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/highd_closed_loop_shards_test.sh ${CMAKE_BINARY_DIR}

@@ -233,7 +233,7 @@ std::vector<std::vector<double>> LaneKeepingOffsets(const Recording& recording,
     // Sample on the file's own frames: recording frame k is file time (k - 1) * 0.1 s.
     for (std::size_t i = 0; i < t.points.size(); ++i) {
       const TrackPoint& p = t.points[i];
-      if ((p.frame - recording.first_frame) % step != 0) continue;
+      if ((p.frame - 1) % step != 0) continue;
       const bool keep = p.lane_id != 0 && recording.road.IsMain(p.lane_id) &&
                         p.vx >= options.min_speed_mps && !NearCrossing(cross[ti], p.frame, margin);
       if (!keep || p.lane_id != lane) close();
