@@ -37,14 +37,16 @@ bench: build
 
 # Unit tests under AddressSanitizer + UndefinedBehaviorSanitizer (integration tests too: they skip
 # themselves when the data directory is absent). Without the libtorch peer, whose library is not
-# instrumented, the slow-labelled tests, and the recorded closed loop on highD (350 s under the
-# sanitizers, 5 s in Release, where make test runs it).
+# instrumented, the slow-labelled tests, and the three longest runs on real data, which make test
+# runs in Release: the recorded closed loop on highD (350 s under the sanitizers, 5 s in Release)
+# and the two whole calibrations (50 s and 44 s; their fits and readers run under the sanitizers
+# in calibration_test on synthetic data).
 asan-test: setup
 	cmake -S . -B $(BUILD)-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DMPDM_SANITIZE=ON \
 	  -DMPDM_BUILD_BENCHMARKS=OFF -DMPDM_TORCH_PEER=OFF $(CMAKE_FLAGS)
 	cmake --build $(BUILD)-asan -j $(JOBS)
 	cd $(BUILD)-asan && LSAN_OPTIONS=suppressions=$(CURDIR)/scripts/lsan.supp \
-	  ctest --output-on-failure -j $(JOBS) -LE slow -E '^RecordedClosedLoopIntegrationTest\.'
+	  ctest --output-on-failure -j $(JOBS) -LE slow -E '^(RecordedClosedLoopIntegrationTest|CalibrationTest)\.'
 
 # Bounded libFuzzer runs of every fuzz target (scripts/fuzz.sh; FUZZ_SECONDS per target, default 30).
 FUZZ_SECONDS ?= 30
