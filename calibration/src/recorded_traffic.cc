@@ -60,15 +60,25 @@ std::span<const TrafficIndex::Vehicle> TrafficIndex::At(std::int32_t frame) cons
   return frames_[static_cast<std::size_t>(i)];
 }
 
+namespace {
+
+// The first vehicle of `all` (sorted by lane, then x) in `lane` at or ahead of x, or the end.
+std::span<const TrafficIndex::Vehicle>::iterator FirstAtOrAhead(
+    std::span<const TrafficIndex::Vehicle> all, int lane, double x) {
+  return std::lower_bound(all.begin(), all.end(), std::pair{lane, x},
+                          [](const TrafficIndex::Vehicle& v, const std::pair<int, double>& key) {
+                            return v.point->lane_id != key.first ? v.point->lane_id < key.first
+                                                                 : v.point->x < key.second;
+                          });
+}
+
+}  // namespace
+
 std::optional<TrafficIndex::Vehicle> TrafficIndex::Ahead(std::int32_t frame, int lane, double x,
                                                          std::size_t self) const {
   const std::span<const Vehicle> all = At(frame);
-  auto it = std::lower_bound(all.begin(), all.end(), std::pair{lane, x},
-                             [](const Vehicle& v, const std::pair<int, double>& key) {
-                               return v.point->lane_id != key.first ? v.point->lane_id < key.first
-                                                                    : v.point->x < key.second;
-                             });
-  for (; it != all.end() && it->point->lane_id == lane; ++it) {
+  for (auto it = FirstAtOrAhead(all, lane, x); it != all.end() && it->point->lane_id == lane;
+       ++it) {
     if (it->track != self) return *it;
   }
   return std::nullopt;
@@ -77,11 +87,7 @@ std::optional<TrafficIndex::Vehicle> TrafficIndex::Ahead(std::int32_t frame, int
 std::optional<TrafficIndex::Vehicle> TrafficIndex::Behind(std::int32_t frame, int lane, double x,
                                                           std::size_t self) const {
   const std::span<const Vehicle> all = At(frame);
-  auto it = std::lower_bound(all.begin(), all.end(), std::pair{lane, x},
-                             [](const Vehicle& v, const std::pair<int, double>& key) {
-                               return v.point->lane_id != key.first ? v.point->lane_id < key.first
-                                                                    : v.point->x < key.second;
-                             });
+  auto it = FirstAtOrAhead(all, lane, x);
   while (it != all.begin()) {
     --it;
     if (it->point->lane_id != lane) break;
