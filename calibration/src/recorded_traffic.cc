@@ -17,7 +17,8 @@ std::int32_t Frames(double seconds) {
   return static_cast<std::int32_t>(std::lround(seconds / kFrameS));
 }
 
-// Crossing frames of each track.
+}  // namespace
+
 std::vector<std::vector<std::int32_t>> CrossingFramesByTrack(const Recording& rec,
                                                              std::span<const LaneCrossing> cs) {
   std::vector<std::vector<std::int32_t>> out(rec.tracks.size());
@@ -31,8 +32,6 @@ bool NearCrossing(const std::vector<std::int32_t>& frames, std::int32_t f, std::
   return std::any_of(frames.begin(), frames.end(),
                      [&](std::int32_t c) { return std::abs(f - c) <= margin; });
 }
-
-}  // namespace
 
 TrafficIndex::TrafficIndex(const Recording& recording) : recording_(&recording) {
   if (recording.tracks.empty()) return;

@@ -252,8 +252,7 @@ TrafficSamples TrafficSamplesFromRecordings(std::span<const Recording> recording
     out.description += rec.source;
     const TrafficIndex index(rec);
     const std::vector<LaneCrossing> all_crossings = FindLaneCrossings(rec, /*main_only=*/false);
-    std::vector<std::vector<std::int32_t>> crossing_frames(rec.tracks.size());
-    for (const LaneCrossing& c : all_crossings) crossing_frames[c.track].push_back(c.frame);
+    const auto crossing_frames = CrossingFramesByTrack(rec, all_crossings);
     constexpr std::int32_t kKeeperMargin = 50;  // 5 s
     for (std::size_t ti = 0; ti < rec.tracks.size(); ++ti) {
       const Track& t = rec.tracks[ti];
@@ -262,11 +261,7 @@ TrafficSamples TrafficSamplesFromRecordings(std::span<const Recording> recording
         out.speed_mps.push_back(p.vx);
         if (rec.road.IsMain(p.lane_id)) {
           out.lane.push_back(p.lane_id);
-          const auto& cf = crossing_frames[ti];
-          const bool keeping = std::none_of(cf.begin(), cf.end(), [&](std::int32_t f) {
-            return std::abs(f - p.frame) <= kKeeperMargin;
-          });
-          if (keeping && p.frame % 5 == 0) {
+          if (!NearCrossing(crossing_frames[ti], p.frame, kKeeperMargin) && p.frame % 5 == 0) {
             out.keeper_offset_m.push_back(p.y - rec.road.lane(p.lane_id).centre_offset(p.x));
             out.keeper_lateral_speed_mps.push_back(p.vy);
           }

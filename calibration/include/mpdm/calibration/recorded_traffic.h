@@ -47,6 +47,12 @@ class TrafficIndex {
   std::vector<std::vector<Vehicle>> frames_;  // index frame - recording.first_frame
 };
 
+// The crossing frames of each track of `recording` (index: track), and whether frame `f` lies
+// within `margin` frames of one of them: what is near a lane change and what is lane keeping.
+std::vector<std::vector<std::int32_t>> CrossingFramesByTrack(
+    const Recording& recording, std::span<const LaneCrossing> crossings);
+bool NearCrossing(const std::vector<std::int32_t>& frames, std::int32_t f, std::int32_t margin);
+
 // The first frame of the lateral action that ends in crossing `c`: going back from the crossing,
 // the first of the frames moving towards the target lane faster than `lateral_speed_mps`, at
 // most `max_lookback_s` before it.
