@@ -9,6 +9,7 @@ mpdm_add_library(calibration
     src/car_following_data.cc
     src/data_sources.cc
     src/fits.cc
+    src/lane_choice.cc
     src/recorded_traffic.cc
     src/calibration.cc
     src/highd_calibration.cc
@@ -21,7 +22,7 @@ target_compile_definitions(mpdm_calibration PRIVATE
   MPDM_CALIBRATION_SOURCES_FILE="${CMAKE_CURRENT_SOURCE_DIR}/data/sources.json")
 
 mpdm_add_test(calibration_test
-  SOURCES src/car_following_data_test.cc src/fits_test.cc src/data_sources_test.cc
+  SOURCES src/car_following_data_test.cc src/fits_test.cc src/lane_choice_test.cc src/data_sources_test.cc
           src/recorded_traffic_test.cc src/highd_calibration_test.cc
           src/validation_test.cc
   DEPS mpdm::calibration)
