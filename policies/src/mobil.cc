@@ -1,6 +1,7 @@
 #include "mpdm/policies/mobil.h"
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <string_view>
@@ -17,6 +18,33 @@ void Validate(const MobilParams& p) {
     MPDM_CHECK_ARGUMENT(false, "safe_braking",
                         "must be positive and finite, got " + FormatNumber(p.safe_braking));
   }
+}
+
+MobilAccelerations MobilAccelerationsOf(const IdmParams& idm, const MobilScene& scene) {
+  const double v = scene.speed;
+  const auto follower_of = [&](const MobilNeighbor& f, const MobilNeighbor& leader_ahead) {
+    return leader_ahead.exists
+               ? IdmAcceleration(idm, f.speed, f.gap + scene.length + leader_ahead.gap,
+                                 leader_ahead.speed)
+               : IdmAcceleration(idm, f.speed, std::numeric_limits<double>::infinity(), f.speed);
+  };
+  const auto own = [&](const MobilNeighbor& leader) {
+    return IdmAcceleration(
+        idm, v, leader.exists ? leader.gap : std::numeric_limits<double>::infinity(), leader.speed);
+  };
+  MobilAccelerations acc;
+  acc.self_now = own(scene.leader);
+  acc.self_after = own(scene.target_leader);
+  if (scene.target_follower.exists) {
+    acc.new_follower_now = follower_of(scene.target_follower, scene.target_leader);
+    acc.new_follower_after =
+        IdmAcceleration(idm, scene.target_follower.speed, scene.target_follower.gap, v);
+  }
+  if (scene.follower.exists) {
+    acc.old_follower_now = IdmAcceleration(idm, scene.follower.speed, scene.follower.gap, v);
+    acc.old_follower_after = follower_of(scene.follower, scene.leader);
+  }
+  return acc;
 }
 
 MobilResult EvaluateMobil(const MobilParams& p, const MobilAccelerations& acc, bool to_left) {

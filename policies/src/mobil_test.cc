@@ -74,6 +74,41 @@ TEST(MobilTest, UnsafeNewFollowerVetoesAnyIncentive) {
   EXPECT_FALSE(EvaluateMobil(p, acc, false).safe);
 }
 
+// IDM written out for the test (v0 30, T 1.5, s0 2, a 1, b 1.5, delta 4: IdmParams' defaults).
+double Idm(double v, double gap, double v_lead) {
+  const double s_star = 2.0 + v * 1.5 + v * (v - v_lead) / (2.0 * std::sqrt(1.5));
+  return 1.0 - std::pow(v / 30.0, 4) - (std::isinf(gap) ? 0.0 : std::pow(s_star / gap, 2));
+}
+
+TEST(MobilTest, AccelerationsOfASceneByHand) {
+  MobilScene scene;
+  scene.speed = 25;
+  scene.length = 5;
+  const IdmParams idm;
+  // Alone on the road: free acceleration before and after, nobody else concerned.
+  MobilAccelerations acc = MobilAccelerationsOf(idm, scene);
+  EXPECT_NEAR(acc.self_now, Idm(25, INFINITY, 0), 1e-12);
+  EXPECT_NEAR(acc.self_after, acc.self_now, 1e-12);
+  EXPECT_EQ(acc.new_follower_now, 0.0);
+  EXPECT_EQ(acc.old_follower_after, 0.0);
+
+  scene.leader = {.exists = true, .gap = 30, .speed = 22};
+  scene.follower = {.exists = true, .gap = 25, .speed = 26};
+  scene.target_leader = {.exists = true, .gap = 60, .speed = 28};
+  scene.target_follower = {.exists = true, .gap = 15, .speed = 27};
+  acc = MobilAccelerationsOf(idm, scene);
+  EXPECT_NEAR(acc.self_now, Idm(25, 30, 22), 1e-12);
+  EXPECT_NEAR(acc.self_after, Idm(25, 60, 28), 1e-12);
+  // The new follower now follows the target leader across the gap the decider would fill.
+  EXPECT_NEAR(acc.new_follower_now, Idm(27, 15 + 5 + 60, 28), 1e-12);
+  EXPECT_NEAR(acc.new_follower_after, Idm(27, 15, 25), 1e-12);
+  EXPECT_NEAR(acc.old_follower_now, Idm(26, 25, 25), 1e-12);
+  EXPECT_NEAR(acc.old_follower_after, Idm(26, 25 + 5 + 30, 22), 1e-12);
+
+  scene.leader = {};  // the old follower drives free once the decider has left
+  EXPECT_NEAR(MobilAccelerationsOf(idm, scene).old_follower_after, Idm(26, INFINITY, 0), 1e-12);
+}
+
 TEST(MobilTest, ValidateNamesTheField) {
   const auto expect_names = [](MobilParams p, const std::string& field) {
     try {

@@ -550,27 +550,18 @@ bool HumanDriver::ContestedFromBeyond(const World& world, std::size_t self, int 
 
 MobilResult HumanDriver::Mobil(const World& world, std::size_t self, int lane, int target,
                                const IdmParams& idm) const {
-  // Others are judged with the driver's own model: it cannot know theirs.
   const World::Vehicle& me = world.vehicle(self);
-  const double v = me.state.speed;
-  MobilAccelerations acc;
-  acc.self_now = IdmAccelerationInLane(world, self, lane, idm);
-  acc.self_after = IdmAccelerationInLane(world, self, target, idm);
-  const Neighbor nf = world.Follower(self, target);
-  if (nf.exists()) {
-    acc.new_follower_now =
-        IdmAccelerationInLane(world, static_cast<std::size_t>(nf.index), target, idm);
-    acc.new_follower_after = IdmAcceleration(idm, nf.speed, nf.gap, v);
-  }
-  const Neighbor of = world.Follower(self, lane);
-  if (of.exists()) {
-    const Neighbor ol = world.Leader(self, lane);
-    acc.old_follower_now = IdmAcceleration(idm, of.speed, of.gap, v);
-    acc.old_follower_after =
-        ol.exists() ? IdmAcceleration(idm, of.speed, of.gap + me.shape.length + ol.gap, ol.speed)
-                    : IdmAcceleration(idm, of.speed, kInf, of.speed);
-  }
-  return EvaluateMobil(params_.mobil, acc, target < lane);
+  const auto seen = [](const Neighbor& n) {
+    return MobilNeighbor{.exists = n.exists(), .gap = n.gap, .speed = n.speed};
+  };
+  MobilScene scene;
+  scene.speed = me.state.speed;
+  scene.length = me.shape.length;
+  scene.leader = seen(world.Leader(self, lane));
+  scene.follower = seen(world.Follower(self, lane));
+  scene.target_leader = seen(world.Leader(self, target));
+  scene.target_follower = seen(world.Follower(self, target));
+  return EvaluateMobil(params_.mobil, MobilAccelerationsOf(idm, scene), target < lane);
 }
 
 void HumanDriver::Decide(const World& world, std::size_t self, int lane, double t,

@@ -2,6 +2,10 @@
 // MOBIL (Kesting, Treiber, Helbing 2007): "minimising overall braking induced by lane changes",
 // the lane-change decision of simulated drivers.
 
+#include <limits>
+
+#include "mpdm/policies/idm.h"
+
 namespace mpdm {
 
 struct MobilParams {
@@ -19,6 +23,28 @@ struct MobilAccelerations {
   double new_follower_now = 0, new_follower_after = 0;  // 0, 0 when there is none
   double old_follower_now = 0, old_follower_after = 0;
 };
+
+// A neighbour of the deciding vehicle: the bumper gap between the two along the road (m) and its
+// speed (m/s).
+struct MobilNeighbor {
+  bool exists = false;
+  double gap = std::numeric_limits<double>::infinity();
+  double speed = 0;
+};
+
+// What MOBIL looks at: the deciding vehicle and its nearest neighbours ahead and behind in its
+// lane and in the lane it weighs.
+struct MobilScene {
+  double speed = 0, length = 0;
+  MobilNeighbor leader, follower;
+  MobilNeighbor target_leader, target_follower;
+};
+
+// The accelerations of MobilAccelerations by IDM, the others judged with the decider's own
+// parameters (it cannot know theirs). A follower's leader is the decider where it is its leader,
+// else the decider's leader in that lane (gap across the decider's length), else none. The
+// traffic generator decides with this, and the calibration reads real traffic with it.
+MobilAccelerations MobilAccelerationsOf(const IdmParams& idm, const MobilScene& scene);
 
 struct MobilResult {
   bool safe = false;     // new_follower_after >= -safe_braking and self_after >= -safe_braking
