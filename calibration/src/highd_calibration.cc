@@ -89,6 +89,120 @@ Distribution FactorOf(std::vector<double> factors) {
   return Distribution::Normal(1.0, sd, Percentile(factors, 0.025), Percentile(factors, 0.975));
 }
 
+// Every decision instant of `recordings`, one group per recording (and direction).
+// A single recording is held out by quarters of its vehicles instead.
+std::vector<LaneChoiceObservation> ReadLaneChoices(std::span<const Recording> recordings,
+                                                   const LaneChoiceOptions& options) {
+  std::vector<LaneChoiceObservation> out;
+  for (std::size_t r = 0; r < recordings.size(); ++r) {
+    const Recording& rec = recordings[r];
+    std::vector<LaneChoiceObservation> o = LaneChoiceObservations(
+        TrafficIndex(rec), FindLaneCrossings(rec), options, static_cast<int>(r));
+    std::move(o.begin(), o.end(), std::back_inserter(out));
+  }
+  if (recordings.size() == 1) {
+    for (std::size_t i = 0; i < out.size(); ++i)
+      out[i].group = static_cast<int>(4 * i / out.size());
+  }
+  return out;
+}
+
+// The candidate models by held-out likelihood; the population takes the best of those the
+// generator can drive (every one with MOBIL's terms).
+// The lane-choice reading with the fitted IDM medians and desired speeds.
+LaneChoiceOptions FittedLaneChoiceOptions(LaneChoiceOptions options,
+                                          const HighDCalibrationReport& report,
+                                          const DriverPopulation& population,
+                                          double reference_speed_mps) {
+  options.idm.T = report.idm.T.median;
+  options.idm.s0 = report.idm.s0.median;
+  options.idm.a = report.idm.a.median;
+  options.idm.b = report.idm.b.median;
+  options.idm.delta = population.idm_delta;
+  options.safe_braking = population.safe_braking;
+  options.car_desired_speed_mps = reference_speed_mps * population.desired_speed_factor.mean;
+  options.truck_desired_speed_mps = options.car_desired_speed_mps * population.truck_speed_factor;
+  return options;
+}
+
+double ChangeShare(std::span<const LaneChoiceObservation> observations) {
+  std::size_t changes = 0;
+  for (const LaneChoiceObservation& o : observations) changes += o.chosen >= 0 ? 1 : 0;
+  return observations.empty()
+             ? 0.0
+             : static_cast<double>(changes) / static_cast<double>(observations.size());
+}
+
+// `scenario` generated with `population`, its free-flow speed the real cars' median free speed.
+std::vector<Recording> Simulate(const std::string& scenario_name, double reference_speed_mps,
+                                double minutes, const DriverPopulation& population) {
+  ScenarioSpec scenario = MakeScenario(scenario_name);
+  scenario.free_flow_speed = reference_speed_mps;
+  GeneratorOptions g;
+  g.minutes = minutes;
+  g.population = population;
+  return BuildRecordings(GenerateTraffic(scenario, g).table);
+}
+
+LaneChoiceReport FitLaneChoices(std::span<const Recording> fit,
+                                std::span<const Recording> validation,
+                                const LaneChoiceOptions& options,
+                                const CalibrationProgress& progress) {
+  constexpr LaneChoiceModel kModels[] = {LaneChoiceModel::kRate, LaneChoiceModel::kSelfish,
+                                         LaneChoiceModel::kMobil, LaneChoiceModel::kMobilTrucks};
+  const std::size_t stages = std::size(kModels) + 1;
+  Report(progress, "fitting lane choices", 0, stages);
+  const std::vector<LaneChoiceObservation> observations = ReadLaneChoices(fit, options);
+  const std::vector<LaneChoiceObservation> held_out = ReadLaneChoices(validation, options);
+  LaneChoiceReport out;
+  out.fit_change_share = ChangeShare(observations);
+  for (const LaneChoiceObservation& o : held_out) out.validation_changes += o.chosen >= 0 ? 1 : 0;
+  out.validation_observations = held_out.size();
+  double best = -std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < std::size(kModels); ++k) {
+    Report(progress, "fitting lane choices", k + 1, stages);
+    out.models.push_back(CrossValidateLaneChoice(observations, kModels[k]));
+    const LaneChoiceComparison& m = out.models.back();
+    out.validation_log_likelihood.push_back(
+        held_out.empty() ? 0.0 : LaneChoiceLogLikelihood(held_out, m.fit));
+    if (m.fit.has_mobil && m.held_out_log_likelihood > best) {
+      best = m.held_out_log_likelihood;
+      out.chosen = m.model;
+    }
+  }
+  Report(progress, "fitting lane choices", stages, stages);
+  return out;
+}
+
+// Not every chosen lane is reached: a driver waits for its critical gap and gives up after its
+// patience, decides only outside its cool-down, and is judged by its own IDM where the reading
+// used the medians. So the fitted choice changes lanes less often than real drivers. With changes
+// rare, P(change) is about exp(-threshold / scale) times a factor of the traffic, so the
+// threshold is shifted by scale ln(real / generated) share of decision instants with a change,
+// both read the same way (LaneChoiceObservations), until the generated share is within 5 %.
+void CorrectChoiceRate(const HighDCalibrationOptions& options,
+                       const LaneChoiceOptions& choice_options, double reference_speed_mps,
+                       const CalibrationProgress& progress, DriverPopulation& p,
+                       LaneChoiceReport& report) {
+  constexpr int kRounds = 4;
+  const double target = report.fit_change_share;
+  for (int round = 0; round < kRounds && target > 0; ++round) {
+    Report(progress, "correcting the lane-change rate by simulation", round, kRounds);
+    const std::vector<Recording> simulated =
+        Simulate(options.speed_scenario, reference_speed_mps, options.choice_scenario_minutes, p);
+    const double share = ChangeShare(ReadLaneChoices(simulated, choice_options));
+    report.simulated_change_share.push_back(share);
+    if (share > 0 && std::fabs(share / target - 1.0) < 0.05) break;
+    // No change at all: as if half of one had been seen.
+    const double seen = std::max(share, 0.5 / 1e4);
+    const double shift = p.change_choice_scale * std::log(target / seen);
+    const double threshold = std::max(0.0, p.change_threshold.mean - shift);
+    report.threshold_shift += p.change_threshold.mean - threshold;
+    p.change_threshold = Distribution::Constant(threshold);
+  }
+  Report(progress, "correcting the lane-change rate by simulation", kRounds, kRounds);
+}
+
 }  // namespace
 
 HighDCalibrationResult CalibrateOnRecordings(std::span<const Recording> fit,
@@ -197,12 +311,8 @@ HighDCalibrationResult CalibrateOnRecordings(std::span<const Recording> fit,
   if (fs.truck_mps.n >= 10) p.truck_speed_factor = fs.truck_mps.median / fs.car_mps.median;
   if (!options.speed_scenario.empty()) {
     Report(progress, "correcting desired speeds by simulation", 0, 1);
-    ScenarioSpec scenario = MakeScenario(options.speed_scenario);
-    scenario.free_flow_speed = result.reference_speed_mps;
-    GeneratorOptions g;
-    g.minutes = options.speed_scenario_minutes;
-    g.population = p;
-    const std::vector<Recording> simulated = BuildRecordings(GenerateTraffic(scenario, g).table);
+    const std::vector<Recording> simulated = Simulate(
+        options.speed_scenario, result.reference_speed_mps, options.speed_scenario_minutes, p);
     std::vector<double> sim_cars, sim_trucks;
     for (const Recording& rec : simulated) {
       AddFreeSpeeds(TrafficIndex(rec), options.free_time_gap_s, options.free_distance_m, sim_cars,
@@ -216,6 +326,23 @@ HighDCalibrationResult CalibrateOnRecordings(std::span<const Recording> fit,
                                f.min * fs.correction, f.max * fs.correction);
     }
     Report(progress, "correcting desired speeds by simulation", 1, 1);
+  }
+  const LaneChoiceOptions choice_options =
+      FittedLaneChoiceOptions(options.lane_choice, report, p, result.reference_speed_mps);
+  report.lane_choice = FitLaneChoices(fit, validation, choice_options, progress);
+  const LaneChoiceComparison* chosen = nullptr;
+  for (const LaneChoiceComparison& m : report.lane_choice.models) {
+    if (m.model == report.lane_choice.chosen) chosen = &m;
+  }
+  if (chosen != nullptr && chosen->fit.has_mobil) {
+    const MobilChoiceParams& m = chosen->fit.mobil;
+    p.politeness = Distribution::Constant(m.politeness);
+    p.change_threshold = Distribution::Constant(m.threshold);
+    // MOBIL's bias is a keep-right rule; a fitted preference for the left is no rule drivers
+    // follow (generated traffic without the bias reads as -0.2): 0 then, the fit reported.
+    p.bias_right = std::max(0.0, m.bias_right);
+    p.change_choice_scale = m.scale;
+    p.truck_threshold_extra = m.truck_threshold_extra;
   }
   const CriticalGapParams& c = report.critical_gaps.params;
   p.min_lead_gap_m = LogNormalOfFit(c.lead_mu, c.lead_sigma);
@@ -239,6 +366,10 @@ HighDCalibrationResult CalibrateOnRecordings(std::span<const Recording> fit,
   // highD's positions are smoothed by its own processing: no measurement noise to copy.
   p.noise_longitudinal_m = 0.0;
   p.noise_lateral_m = 0.0;
+  if (!options.speed_scenario.empty() && p.change_choice_scale > 0) {
+    CorrectChoiceRate(options, choice_options, result.reference_speed_mps, progress, p,
+                      report.lane_choice);
+  }
   std::ostringstream prov;
   prov << "mpdm calibrate on highD recordings (non-commercial research use only, as highD): IDM "
        << "(T, s0, a, b) from " << report.idm.kept << " of " << report.idm.episodes_fitted
@@ -247,8 +378,10 @@ HighDCalibrationResult CalibrateOnRecordings(std::span<const Recording> fit,
        << " m/s) and " << free_trucks.size() << " trucks; critical gaps by maximum likelihood from "
        << report.critical_gaps.drivers << " lane changes with their rejected gaps; "
        << "lane_change_duration_s from " << durations.size() << " logistic fits; wander from an "
-       << "AR(1) fit to " << report.wander.series << " lane-keeping stretches; MOBIL: literature "
-       << "defaults";
+       << "AR(1) fit to " << report.wander.series << " lane-keeping stretches; MOBIL as a "
+       << "discrete choice (" << Name(report.lane_choice.chosen) << ") from "
+       << (chosen != nullptr ? chosen->fit.observations : 0) << " decision instants with "
+       << (chosen != nullptr ? chosen->fit.changes : 0) << " lane changes";
   p.provenance = prov.str();
   return result;
 }

@@ -1,6 +1,9 @@
 #include "mpdm/calibration/highd_calibration.h"
 
 #include <cmath>
+#include <exception>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -31,22 +34,35 @@ class CalibrateOnGeneratedTraffic : public ::testing::Test {
     recordings_ = new std::vector<Recording>(BuildRecordings(GenerateTraffic(scenario, g).table));
     HighDCalibrationOptions options;
     options.idm.max_episodes = 150;
-    result_ =
-        new HighDCalibrationResult(CalibrateOnRecordings(*recordings_, *recordings_, {}, options));
+    // An exception here would only skip the tests (ctest counts a skip as no failure): each test
+    // fails on it instead.
+    try {
+      result_ = new HighDCalibrationResult(
+          CalibrateOnRecordings(*recordings_, *recordings_, {}, options));
+    } catch (const std::exception& e) {
+      error_ = new std::string(e.what());
+    }
+  }
+  void SetUp() override {
+    if (error_ != nullptr) FAIL() << "the calibration threw: " << *error_;
+    ASSERT_NE(result_, nullptr);
   }
   static void TearDownTestSuite() {
     delete result_;
+    delete error_;
     delete recordings_;
     delete population_;
   }
   static DriverPopulation* population_;
   static std::vector<Recording>* recordings_;
   static HighDCalibrationResult* result_;
+  static std::string* error_;
   static double free_flow_speed_;
 };
 DriverPopulation* CalibrateOnGeneratedTraffic::population_ = nullptr;
 std::vector<Recording>* CalibrateOnGeneratedTraffic::recordings_ = nullptr;
 HighDCalibrationResult* CalibrateOnGeneratedTraffic::result_ = nullptr;
+std::string* CalibrateOnGeneratedTraffic::error_ = nullptr;
 double CalibrateOnGeneratedTraffic::free_flow_speed_ = 0;
 
 TEST_F(CalibrateOnGeneratedTraffic, FreeSpeedsAreTheDesiredSpeedsOfCarsAndTrucks) {
@@ -95,6 +111,29 @@ TEST_F(CalibrateOnGeneratedTraffic, LaneChangesAndGapsAreFoundAndFitted) {
   EXPECT_NEAR(km, result_->fit_samples.vehicle_km, 0.02 * km);
 }
 
+TEST_F(CalibrateOnGeneratedTraffic, LaneChoiceFollowsMobilAndItsRateIsMatchedBySimulation) {
+  // These drivers change lanes by MOBIL's rule: its terms must explain their choices better than
+  // a constant rate, on vehicles the fit did not see.
+  const LaneChoiceReport& lc = result_->report.lane_choice;
+  ASSERT_EQ(lc.models.size(), 4u);
+  EXPECT_EQ(lc.models[0].model, LaneChoiceModel::kRate);
+  EXPECT_GT(lc.models[2].held_out_log_likelihood, lc.models[0].held_out_log_likelihood);
+  EXPECT_GT(lc.fit_change_share, 0.0);
+  const DriverPopulation& p = result_->population;
+  ASSERT_GT(p.change_choice_scale, 0.0);
+  EXPECT_EQ(p.politeness.kind, Distribution::Kind::kConstant);
+  // The correction stops once a round comes within 5 % of the measured share; each round it
+  // takes brings the share closer.
+  const std::vector<double>& shares = lc.simulated_change_share;
+  ASSERT_FALSE(shares.empty());
+  const auto off = [&](double share) { return std::fabs(std::log(share / lc.fit_change_share)); };
+  if (shares.size() == 1) {
+    EXPECT_LT(off(shares[0]), std::log(1.05));
+  } else {
+    EXPECT_LT(off(shares.back()), off(shares.front()));
+  }
+}
+
 TEST_F(CalibrateOnGeneratedTraffic, WanderIsTheGeneratorsSmoothSinusoid) {
   // Each driver weaves on a sinusoid (amplitude about 0.25 m, periods of 8-20 s): deterministic
   // and smooth, so at 0.1 s an AR(1) finds phi at about 1 and next to no innovation, and the
@@ -107,6 +146,55 @@ TEST_F(CalibrateOnGeneratedTraffic, WanderIsTheGeneratorsSmoothSinusoid) {
   EXPECT_LT(w.centred_sd_m, 0.3);
   EXPECT_TRUE(std::isfinite(result_->population.wander_amplitude_m));
   EXPECT_TRUE(std::isfinite(result_->population.wander_period_s));
+}
+
+TEST(LaneChoiceOnGeneratedTraffic, FindsTheKnownChoiceWithinTheReadingsAttenuation) {
+  // Drivers who choose their lane by a known logit, read back as real traffic is. The reading
+  // judges every driver with one IDM and one desired speed per class while each has its own, so
+  // the fit is noisier than the truth (attenuation: a larger scale, 0.69-0.73 here) and leans on
+  // the others' terms; the keep-right bias and the base rate come back.
+  ScenarioSpec scenario = MakeScenario("highd-free");
+  GeneratorOptions g;
+  g.minutes = 60;
+  g.seed = 5;
+  g.population = DefaultPopulation();
+  g.population.politeness = Distribution::Constant(0.3);
+  g.population.change_threshold = Distribution::Constant(1.5);
+  g.population.bias_right = 0.2;
+  g.population.change_choice_scale = 0.5;
+  g.population.noise_longitudinal_m = 0;
+  g.population.noise_lateral_m = 0;
+  const DriverPopulation& p = g.population;
+  LaneChoiceOptions o;
+  o.idm = {.v0 = scenario.free_flow_speed,
+           .T = p.time_gap_s.mean,
+           .s0 = p.jam_distance_m.mean,
+           .a = p.max_accel.mean,
+           .b = p.comfortable_decel.mean,
+           .delta = p.idm_delta};
+  o.car_desired_speed_mps = scenario.free_flow_speed;
+  o.truck_desired_speed_mps = scenario.free_flow_speed * p.truck_speed_factor;
+  std::vector<LaneChoiceObservation> obs;
+  int group = 0;
+  for (const Recording& r : BuildRecordings(GenerateTraffic(scenario, g).table)) {
+    const std::vector<LaneChoiceObservation> x =
+        LaneChoiceObservations(TrafficIndex(r), FindLaneCrossings(r), o, group++);
+    obs.insert(obs.end(), x.begin(), x.end());
+  }
+  for (std::size_t i = 0; i < obs.size(); ++i) obs[i].group = static_cast<int>(4 * i / obs.size());
+  const LaneChoiceComparison rate = CrossValidateLaneChoice(obs, LaneChoiceModel::kRate);
+  const LaneChoiceComparison mobil = CrossValidateLaneChoice(obs, LaneChoiceModel::kMobil);
+  ASSERT_GT(mobil.fit.changes, 150u);
+  EXPECT_GT(mobil.held_out_log_likelihood, rate.held_out_log_likelihood + 50.0);
+  ASSERT_TRUE(mobil.fit.has_mobil);
+  const MobilChoiceParams& m = mobil.fit.mobil;
+  EXPECT_GT(m.scale, 0.5);
+  EXPECT_LT(m.scale, 0.5 * 1.7);
+  EXPECT_NEAR(m.bias_right, 0.2, 0.15);
+  EXPECT_GT(m.politeness, 0.2);
+  EXPECT_LT(m.politeness, 1.0);
+  // The log-odds of a change at no gain, threshold / scale: 3 in truth.
+  EXPECT_NEAR(m.threshold / m.scale, 3.0, 1.0);
 }
 
 TEST(CalibrateHighDTest, WithoutHighDSourcesItSaysSo) {

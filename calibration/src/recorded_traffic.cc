@@ -4,6 +4,9 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <utility>
+
+#include "mpdm/policies/mobil.h"
 
 #include "mpdm/common/error.h"
 
@@ -207,6 +210,94 @@ std::vector<GapObservation> GapObservations(const TrafficIndex& index,
       o.rejected.push_back(s->gaps);
     }
     out.push_back(std::move(o));
+  }
+  return out;
+}
+
+// ------------------------------------------------------------------------------------------------
+
+std::vector<LaneChoiceObservation> LaneChoiceObservations(const TrafficIndex& index,
+                                                          std::span<const LaneCrossing> crossings,
+                                                          const LaneChoiceOptions& options,
+                                                          int group) {
+  CheckArgument(options.decision_interval_s >= kFrameS, "options.decision_interval_s",
+                "must be at least one frame");
+  const Recording& rec = index.recording();
+  double begin = kInf, end = -kInf;
+  for (const Lane& l : rec.road.lanes()) {
+    begin = std::min(begin, l.s_begin);
+    end = std::max(end, l.s_end);
+  }
+  // Per track: the changes between main lanes as (action start, crossing).
+  std::vector<std::vector<std::pair<std::int32_t, const LaneCrossing*>>> changes(rec.tracks.size());
+  for (const LaneCrossing& c : crossings) {
+    if (c.track >= rec.tracks.size() || !rec.road.IsMain(c.from_lane) ||
+        !rec.road.IsMain(c.to_lane)) {
+      continue;
+    }
+    changes[c.track].push_back(
+        {ActionStart(rec, c, options.lateral_speed_mps, options.max_lookback_s), &c});
+  }
+  const std::int32_t step = Frames(options.decision_interval_s);
+  const std::int32_t after = Frames(options.after_change_s);
+  std::vector<LaneChoiceObservation> out;
+  for (std::size_t ti = 0; ti < rec.tracks.size(); ++ti) {
+    const Track& t = rec.tracks[ti];
+    double top_speed = 0;
+    for (const TrackPoint& p : t.points) top_speed = std::max(top_speed, p.vx);
+    IdmParams idm = options.idm;
+    idm.v0 = std::max(
+        t.vehicle_class == 3 ? options.truck_desired_speed_mps : options.car_desired_speed_mps,
+        top_speed);
+    for (std::int32_t f = t.first_frame(); f <= t.last_frame(); f += step) {
+      const TrackPoint* p = t.At(f);
+      if (p == nullptr || !rec.road.IsMain(p->lane_id)) continue;
+      if (p->x - 0.5 * t.length - options.visible_margin_m < begin ||
+          p->x + 0.5 * t.length + options.visible_margin_m > end) {
+        continue;
+      }
+      const LaneCrossing* chosen = nullptr;
+      bool changing = false;
+      for (const auto& [start, c] : changes[ti]) {
+        if (start >= f && start < f + step) chosen = c;
+        changing = changing || (f > start && f <= c->frame + after);
+      }
+      if (changing && chosen == nullptr) continue;
+      const TrafficIndex::Vehicle me{ti, p};
+      const auto neighbour = [&](const std::optional<TrafficIndex::Vehicle>& n, bool ahead) {
+        if (!n) return MobilNeighbor{};
+        return MobilNeighbor{.exists = true,
+                             .gap = ahead ? index.BumperGap(me, *n) : index.BumperGap(*n, me),
+                             .speed = n->point->vx};
+      };
+      MobilScene scene;
+      scene.speed = p->vx;
+      scene.length = t.length;
+      scene.leader = neighbour(index.Ahead(f, p->lane_id, p->x, ti), true);
+      scene.follower = neighbour(index.Behind(f, p->lane_id, p->x, ti), false);
+      LaneChoiceObservation o;
+      o.truck = t.vehicle_class == 3;
+      o.group = group;
+      for (const bool left : {true, false}) {
+        const std::optional<int> target =
+            left ? rec.road.LeftOf(p->lane_id, p->x) : rec.road.RightOf(p->lane_id, p->x);
+        if (!target || !rec.road.IsMain(*target)) continue;
+        scene.target_leader = neighbour(index.Ahead(f, *target, p->x, ti), true);
+        scene.target_follower = neighbour(index.Behind(f, *target, p->x, ti), false);
+        const MobilAccelerations a =
+            WithBrakingFloor(MobilAccelerationsOf(idm, scene), options.safe_braking);
+        if (chosen != nullptr && chosen->to_lane == *target) {
+          o.chosen = static_cast<int>(o.options.size());
+        }
+        o.options.push_back({.to_left = left,
+                             .self_gain = a.self_after - a.self_now,
+                             .others_gain = (a.new_follower_after - a.new_follower_now) +
+                                            (a.old_follower_after - a.old_follower_now)});
+      }
+      // A change to a lane not adjacent here (the road's lanes shifted) is no choice among these.
+      if (chosen != nullptr && o.chosen < 0) continue;
+      out.push_back(std::move(o));
+    }
   }
   return out;
 }

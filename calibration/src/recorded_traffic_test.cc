@@ -186,6 +186,44 @@ TEST(GapObservationsTest, AnEmptyTargetLaneOffersInfiniteGaps) {
   EXPECT_TRUE(obs[0].rejected.empty());
 }
 
+TEST(LaneChoiceObservationsTest, OneDecisionPerSecondWithMobilGainsAndTheChangeInItsInterval) {
+  SceneBuilder b;                                                // the section runs 0-600 m
+  b.Add(1, 5.0, 0, 20, Moving(100, 25), ChangeToLane1(b));       // A, lane 2 -> 1 at 6-9 s
+  b.Add(2, 5.0, 0, 20, Moving(150, 25), Constant(b.Centre(2)));  // B, A's leader, 45 m gap
+  b.Add(3, 5.0, 0, 20, Moving(300, 30), Constant(b.Centre(1)));  // C, faster, lane 1
+  const Recording rec = b.Build();
+  const TrafficIndex index(rec);
+  const std::vector<LaneCrossing> crossings = FindLaneCrossings(rec);
+  ASSERT_EQ(crossings.size(), 1u);
+  LaneChoiceOptions options;
+  const std::vector<LaneChoiceObservation> obs =
+      LaneChoiceObservations(index, crossings, options, /*group=*/7);
+  // Seen 80 m beyond both ends: A at t = 0..16 s, B 0..14 s, C 0..7 s. A's action starts at
+  // 6.1 s (t = 6 s decides it); 7..12 s lie between that start and 5 s after its crossing
+  // (7.5 s).
+  EXPECT_EQ(obs.size(), 11u + 15u + 8u);
+  std::size_t changes = 0, right_only = 0;
+  for (const LaneChoiceObservation& o : obs) {
+    EXPECT_EQ(o.group, 7);
+    ASSERT_EQ(o.options.size(), 1u);  // two lanes: one neighbour lane each
+    right_only += o.options[0].to_left ? 0 : 1;
+    if (o.chosen < 0) continue;
+    ++changes;
+    EXPECT_TRUE(o.options[0].to_left);
+  }
+  EXPECT_EQ(changes, 1u);
+  EXPECT_EQ(right_only, 4u + 8u);  // A back in lane 1 at 13..16 s, and C
+
+  // A at t = 0: its leader B 45 m ahead at its own speed, C 195 m ahead in lane 1, no followers;
+  // desired speed the car default (36 m/s, above A's 25).
+  IdmParams idm = options.idm;
+  idm.v0 = options.car_desired_speed_mps;
+  const LaneChoiceOption& first = obs[0].options[0];
+  EXPECT_NEAR(first.self_gain, IdmAcceleration(idm, 25, 195, 30) - IdmAcceleration(idm, 25, 45, 25),
+              1e-6);
+  EXPECT_NEAR(first.others_gain, 0.0, 1e-12);
+}
+
 TEST(LaneKeepingOffsetsTest, OffsetsFromTheLaneCentreAtTheFileRateAwayFromCrossings) {
   SceneBuilder b;
   const double c1 = b.Centre(1);

@@ -427,9 +427,74 @@ std::string HighDCalibrationMarkdown(const HighDCalibrationResult& result,
        << rates.per_class[i].lane_changes << " | " << Fmt(rates.per_class[i].PerVehicleKm(), 3)
        << " |\n";
   }
-  md << "\nThe rates are measured, not yet fitted: MOBIL's politeness, threshold and keep-right "
-        "bias, which set them in the generator, keep their literature values (a discrete-choice "
-        "fit of MOBIL on these recordings is still to be done).\n\n";
+  md << "\nThe generator does not take these rates as such: they follow from its drivers' lane "
+        "choice, fitted next.\n\n";
+
+  const LaneChoiceReport& lc = r.lane_choice;
+  if (!lc.models.empty()) {
+    const LaneChoiceFit& all = lc.models.front().fit;
+    md << "## Lane choice: MOBIL as a discrete choice\n\n"
+       << "Every vehicle on a main lane decides once per "
+       << Fmt(o.lane_choice.decision_interval_s, 1)
+       << " s (the generator's decision interval), where at least "
+       << Fmt(o.lane_choice.visible_margin_m, 0)
+       << " m of road is seen ahead and behind it, and not from the start of a lateral action "
+          "until "
+       << Fmt(o.lane_choice.after_change_s, 0) << " s after its crossing: " << all.observations
+       << " decision instants, " << all.changes
+       << " of them the start of a lane change (`mpdm::LaneChoiceObservations`). Each adjacent "
+          "lane gets MOBIL's terms from the real neighbours: the driver's own IDM gain and the "
+          "new and old followers' summed gains, with the fitted median IDM and the desired speed "
+          "of the driver's class (or its own top speed where higher). The choice is a "
+          "multinomial logit with keeping as the reference, `P(k) = exp(z_k) / (1 + sum "
+          "exp(z_j))`, "
+          "`z_k = (self + p others - threshold -+ bias_right) / scale`: MOBIL's rule as scale "
+          "goes to 0 (`mpdm::FitLaneChoice`, convex, Ceres L-BFGS). Candidates are compared by "
+          "the log-likelihood of each recording (and direction) under the fit to the others "
+          "(leave one out), and of the validation recording under the fit to all of them.\n\n"
+       << "| model | held out: ln L per decision | validation: ln L per decision | scale "
+          "(m/s^2) | politeness | threshold (m/s^2) | bias_right (m/s^2) | trucks' extra "
+          "threshold (m/s^2) |\n|---|---|---|---|---|---|---|---|\n";
+    const double n_val = static_cast<double>(std::max<std::size_t>(lc.validation_observations, 1));
+    for (std::size_t i = 0; i < lc.models.size(); ++i) {
+      const LaneChoiceComparison& m = lc.models[i];
+      md << "| " << Name(m.model) << (m.model == lc.chosen ? " (chosen)" : "") << " | "
+         << Fmt(m.PerObservation(), 5) << " | " << Fmt(lc.validation_log_likelihood[i] / n_val, 5)
+         << " | ";
+      if (m.fit.has_mobil) {
+        const MobilChoiceParams& q = m.fit.mobil;
+        md << Fmt(q.scale, 3) << " | " << Fmt(q.politeness, 3) << " | " << Fmt(q.threshold, 3)
+           << " | " << Fmt(q.bias_right, 3) << " | "
+           << (m.model == LaneChoiceModel::kMobilTrucks ? Fmt(q.truck_threshold_extra, 3) : "-")
+           << " |\n";
+      } else {
+        md << "- | - | - | - | - |\n";
+      }
+    }
+    md << "\nValidation: " << lc.validation_observations << " decision instants with "
+       << lc.validation_changes
+       << " lane changes in the held-out recording, scored without refitting. The population "
+          "takes the best model by held-out likelihood among those with MOBIL's terms: "
+          "politeness and threshold as constants (the logit's scale is the drivers' spread "
+          "about the rule), change_choice_scale "
+       << Fmt(p.change_choice_scale, 3) << " m/s^2, bias_right " << Fmt(p.bias_right, 3)
+       << " m/s^2, truck_threshold_extra " << Fmt(p.truck_threshold_extra, 3)
+       << " m/s^2. The generator's drivers then draw their lane at each decision from the same "
+          "logit (traffic/human_driver.h); the gap they wait for is the critical gap above.\n\n";
+    if (!lc.simulated_change_share.empty()) {
+      md << "Not every chosen lane is reached in the generator (a driver waits for its critical "
+            "gap and gives up after its patience, decides outside its cool-down only, and judges "
+            "by its own IDM where the reading used the medians), so the fitted choice alone "
+            "changes lanes too rarely. The threshold is corrected by simulation: `"
+         << o.speed_scenario << "` for " << Fmt(o.choice_scenario_minutes, 0)
+         << " minutes per round, read as the recordings are, the threshold lowered by scale "
+            "ln(real / generated share of decision instants that start a change). Real share "
+         << Fmt(lc.fit_change_share, 5) << "; generated per round:";
+      for (double x : lc.simulated_change_share) md << " " << Fmt(x, 5);
+      md << "; threshold lowered by " << Fmt(lc.threshold_shift, 3) << " m/s^2 in all, to "
+         << Fmt(p.change_threshold.mean, 3) << " m/s^2.\n\n";
+    }
+  }
 
   md << "What the generated traffic is worth to a behaviour model trained on it alone, scored on "
         "the real highD test sets, is in [results.md](results.md#the-sim-to-real-gap-on-highd-"

@@ -1,5 +1,6 @@
 #include "mpdm/policies/mobil.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -43,6 +44,14 @@ MobilAccelerations MobilAccelerationsOf(const IdmParams& idm, const MobilScene& 
   if (scene.follower.exists) {
     acc.old_follower_now = IdmAcceleration(idm, scene.follower.speed, scene.follower.gap, v);
     acc.old_follower_after = follower_of(scene.follower, scene.leader);
+  }
+  return acc;
+}
+
+MobilAccelerations WithBrakingFloor(MobilAccelerations acc, double safe_braking) {
+  for (double* a : {&acc.self_now, &acc.self_after, &acc.new_follower_now, &acc.new_follower_after,
+                    &acc.old_follower_now, &acc.old_follower_after}) {
+    *a = std::max(*a, -safe_braking);
   }
   return acc;
 }

@@ -109,6 +109,23 @@ TEST(MobilTest, AccelerationsOfASceneByHand) {
   EXPECT_NEAR(MobilAccelerationsOf(idm, scene).old_follower_after, Idm(26, INFINITY, 0), 1e-12);
 }
 
+TEST(MobilTest, BrakingFloorCapsOnlyWhatIsHarderThanSafe) {
+  MobilAccelerations acc;
+  acc.self_now = 0.3;
+  acc.self_after = -13.5;  // a vehicle alongside
+  acc.new_follower_now = -1.0;
+  acc.new_follower_after = -4.5;
+  acc.old_follower_now = -4.0;
+  acc.old_follower_after = 0.8;
+  const MobilAccelerations f = WithBrakingFloor(acc, 4.0);
+  EXPECT_EQ(f.self_now, 0.3);
+  EXPECT_EQ(f.self_after, -4.0);
+  EXPECT_EQ(f.new_follower_now, -1.0);
+  EXPECT_EQ(f.new_follower_after, -4.0);
+  EXPECT_EQ(f.old_follower_now, -4.0);
+  EXPECT_EQ(f.old_follower_after, 0.8);
+}
+
 TEST(MobilTest, ValidateNamesTheField) {
   const auto expect_names = [](MobilParams p, const std::string& field) {
     try {

@@ -159,6 +159,8 @@ nlohmann::json ToJson(const DriverPopulation& p) {
           {"change_threshold", DistributionJson(p.change_threshold)},
           {"bias_right", p.bias_right},
           {"safe_braking", p.safe_braking},
+          {"change_choice_scale", p.change_choice_scale},
+          {"truck_threshold_extra", p.truck_threshold_extra},
           {"min_lead_gap_m", DistributionJson(p.min_lead_gap_m)},
           {"min_lag_gap_m", DistributionJson(p.min_lag_gap_m)},
           {"truck_speed_factor", p.truck_speed_factor},
@@ -185,6 +187,16 @@ DriverPopulation PopulationFromJson(const nlohmann::json& j) {
   p.change_threshold = DistributionFrom(j, "change_threshold");
   p.bias_right = Number(j, "bias_right");
   p.safe_braking = Number(j, "safe_braking");
+  if (j.contains("change_choice_scale")) p.change_choice_scale = Number(j, "change_choice_scale");
+  if (!(p.change_choice_scale >= 0 && p.change_choice_scale <= 5)) {
+    throw InputError("population: key 'change_choice_scale' must be in [0, 5] m/s^2");
+  }
+  if (j.contains("truck_threshold_extra")) {
+    p.truck_threshold_extra = Number(j, "truck_threshold_extra");
+  }
+  if (!(std::fabs(p.truck_threshold_extra) <= 5)) {
+    throw InputError("population: key 'truck_threshold_extra' must be within 5 m/s^2 of 0");
+  }
   p.min_lead_gap_m = DistributionFrom(j, "min_lead_gap_m");
   p.min_lag_gap_m = DistributionFrom(j, "min_lag_gap_m");
   if (j.contains("truck_speed_factor")) p.truck_speed_factor = Number(j, "truck_speed_factor");

@@ -88,6 +88,8 @@ DriverPopulation NonDefaultPopulation() {
   p.change_threshold = Distribution::Normal(0.15, 0.05, 0.05, 0.5);
   p.bias_right = 0.1;
   p.safe_braking = 3.5;
+  p.change_choice_scale = 0.12;
+  p.truck_threshold_extra = 0.3;
   p.min_lead_gap_m = Distribution::LogNormal(2.1, 1.4, 0.5, 8.6);
   p.min_lag_gap_m = Distribution::LogNormal(4.1, 2.1, 1.4, 12.5);
   p.truck_speed_factor = 0.71;
@@ -121,6 +123,8 @@ void ExpectSame(const DriverPopulation& a, const DriverPopulation& b) {
   ExpectSame(a.change_threshold, b.change_threshold);
   EXPECT_EQ(a.bias_right, b.bias_right);
   EXPECT_EQ(a.safe_braking, b.safe_braking);
+  EXPECT_EQ(a.change_choice_scale, b.change_choice_scale);
+  EXPECT_EQ(a.truck_threshold_extra, b.truck_threshold_extra);
   ExpectSame(a.min_lead_gap_m, b.min_lead_gap_m);
   ExpectSame(a.min_lag_gap_m, b.min_lag_gap_m);
   EXPECT_EQ(a.truck_speed_factor, b.truck_speed_factor);
@@ -172,6 +176,17 @@ TEST(PopulationJsonTest, MissingKeyIsNamed) {
   j.erase("lane_offset_sd_m");
   EXPECT_EQ(PopulationFromJson(j).lane_offset_sd_m, 0.0);
   j["lane_offset_sd_m"] = -0.1;
+  EXPECT_THROW(PopulationFromJson(j), InputError);
+  // So did the discrete lane choice: without it, MOBIL's deterministic rule.
+  j = ToJson(NonDefaultPopulation());
+  j.erase("change_choice_scale");
+  j.erase("truck_threshold_extra");
+  EXPECT_EQ(PopulationFromJson(j).change_choice_scale, 0.0);
+  EXPECT_EQ(PopulationFromJson(j).truck_threshold_extra, 0.0);
+  j["change_choice_scale"] = -0.1;
+  EXPECT_THROW(PopulationFromJson(j), InputError);
+  j["change_choice_scale"] = 0.1;
+  j["truck_threshold_extra"] = std::nan("");
   EXPECT_THROW(PopulationFromJson(j), InputError);
 }
 

@@ -1,6 +1,7 @@
 #include "mpdm/traffic/human_driver.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -244,6 +245,8 @@ void Validate(const HumanDriverParams& p) {
   positive(p.lane_change_duration_s, "lane_change_duration_s");
   positive(p.wander_period_s, "wander_period_s");
   positive(p.decision_interval_s, "decision_interval_s");
+  CheckArgument(std::isfinite(p.choice_scale) && p.choice_scale >= 0, "choice_scale",
+                "must be >= 0");
   positive(p.max_preparation_s, "max_preparation_s");
   positive(p.mandatory_distance_m, "mandatory_distance_m");
   CheckArgument(std::isfinite(p.wander_amplitude_m) && p.wander_amplitude_m >= 0,
@@ -320,6 +323,13 @@ HumanDriverParams DrawHumanDriverParams(const DriverPopulation& population, doub
   }
   h.wander_amplitude_m = population.wander_amplitude_m * amplitude_scale;
   h.wander_period_s = population.wander_period_s * period_scale;
+  if (vehicle_class == VehicleClass::kTruck) {
+    h.mobil.threshold = std::max(0.0, h.mobil.threshold + population.truck_threshold_extra);
+  }
+  if (population.change_choice_scale > 0) {
+    h.choice_scale = population.change_choice_scale;
+    h.choice_seed = rng();
+  }
   return h;
 }
 
@@ -561,7 +571,23 @@ MobilResult HumanDriver::Mobil(const World& world, std::size_t self, int lane, i
   scene.follower = seen(world.Follower(self, lane));
   scene.target_leader = seen(world.Leader(self, target));
   scene.target_follower = seen(world.Follower(self, target));
-  return EvaluateMobil(params_.mobil, MobilAccelerationsOf(idm, scene), target < lane);
+  const MobilAccelerations acc = MobilAccelerationsOf(idm, scene);
+  // The discrete choice weighs a lane as calibration/lane_choice.h read real drivers.
+  return EvaluateMobil(
+      params_.mobil,
+      params_.choice_scale > 0 ? WithBrakingFloor(acc, params_.mobil.safe_braking) : acc,
+      target < lane);
+}
+
+double HumanDriver::ChoiceUniform(double t) const {
+  // SplitMix64 of the seed and the decision's time in ms: a fresh uniform per decision that
+  // does not depend on how often the driver was asked before, or on which clone asks.
+  std::uint64_t z = params_.choice_seed +
+                    0x9E3779B97F4A7C15ULL * static_cast<std::uint64_t>(std::llround(t * 1000.0));
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  z ^= z >> 31;
+  return static_cast<double>(z >> 11) * 0x1.0p-53;
 }
 
 void HumanDriver::Decide(const World& world, std::size_t self, int lane, double t,
@@ -596,6 +622,9 @@ void HumanDriver::Decide(const World& world, std::size_t self, int lane, double 
   idm.v0 = DesiredSpeed(s + 0.5 * me.shape.length, t);
   int best = 0;
   double best_incentive = 0.0;
+  // The discrete choice: lane k with probability exp(I_k / s) / (1 + sum_j exp(I_j / s)).
+  double weight_sum = 1.0;  // keeping the lane: exp(0)
+  std::array<double, 2> weight{};
   for (int direction = -1; direction <= 1; direction += 2) {
     if (route_.exit && direction < 0) continue;  // an exiting driver does not move away from it
     const std::optional<int> target = direction < 0 ? road.LeftOf(lane, s) : road.RightOf(lane, s);
@@ -605,10 +634,18 @@ void HumanDriver::Decide(const World& world, std::size_t self, int lane, double 
     }
     // Safety is left to the preparation: a driver who wants the lane waits for its gap.
     const MobilResult r = Mobil(world, self, lane, *target, idm);
-    if (r.incentive > best_incentive) {
+    if (params_.choice_scale > 0) {
+      // Capped: past e^30 the lane is taken for sure, and the sum stays finite.
+      weight[direction < 0 ? 0 : 1] = std::exp(std::min(r.incentive / params_.choice_scale, 30.0));
+      weight_sum += weight[direction < 0 ? 0 : 1];
+    } else if (r.incentive > best_incentive) {
       best_incentive = r.incentive;
       best = direction;
     }
+  }
+  if (params_.choice_scale > 0) {
+    double u = ChoiceUniform(t) * weight_sum - 1.0;  // below 0: keep the lane
+    if (u >= 0) best = u < weight[0] ? -1 : 1;
   }
   if (best != 0) {
     const std::optional<int> target = best < 0 ? road.LeftOf(lane, s) : road.RightOf(lane, s);
@@ -679,8 +716,10 @@ Control HumanDriver::Prepare(const World& world, std::size_t self, int lane, dou
     }
   } else if (t >= next_review_t_) {
     next_review_t_ = t + kReviewInterval;
+    // A chosen lane (the discrete choice) rarely has a positive incentive, threshold included:
+    // its driver waits out its patience instead.
     if (t - prepare_start_t_ > params_.max_preparation_s ||
-        Mobil(world, self, lane, *target, idm).incentive <= 0.0) {
+        (params_.choice_scale <= 0 && Mobil(world, self, lane, *target, idm).incentive <= 0.0)) {
       return give_up(0.5);
     }
   }

@@ -8,7 +8,10 @@
 //   - critical lead and lag gaps from accepted AND rejected gaps (FitCriticalGaps);
 //   - lane-change duration and lateral profile (AnalyseLaneChanges);
 //   - in-lane lateral wander as an AR(1) process at the file's rate (FitAr1);
-//   - lane-change rates per lane, density and vehicle class; trucks' share, lanes and speeds.
+//   - lane-change rates per lane, density and vehicle class; trucks' share, lanes and speeds;
+//   - discretionary lane changes as a discrete choice: MOBIL's politeness, threshold and
+//     keep-right bias with the spread of real drivers about its rule, the model chosen among
+//     candidates by held-out likelihood (lane_choice.h).
 // The result is a population for highD-like scenarios (traffic/data/population_highd.json).
 // highD is licensed for non-commercial research only; so is a population fitted to it.
 
@@ -31,6 +34,8 @@ struct HighDCalibrationOptions {
   GapObservationOptions gaps;
   WanderOptions wander;
   LaneChangeOptions lane_change;
+  // The lane-choice reading; its IDM and desired speeds are replaced by the fitted ones.
+  LaneChoiceOptions lane_choice;
   // A vehicle drives free where nothing is ahead in its lane within this time gap (and at least
   // this distance), and the section ahead is long enough to have shown such a vehicle.
   double free_time_gap_s = 5.0;
@@ -42,6 +47,9 @@ struct HighDCalibrationOptions {
   // Empty: no correction.
   std::string speed_scenario = "highd-free";
   double speed_scenario_minutes = 10.0;
+  // The lane choice's rate is corrected on the same scenario (CorrectChoiceRate in the .cc):
+  // minutes per round. Needs speed_scenario.
+  double choice_scenario_minutes = 30.0;
   // Density bins (veh/km/lane) of the lane-change rates.
   std::vector<double> density_edges = {0, 10, 20, 30, 45, 1000};
 };
@@ -68,6 +76,22 @@ struct FreeSpeedFit {
   std::vector<double> car_lane_share, truck_lane_share;
 };
 
+// Lane changes as a discrete choice (lane_choice.h): each candidate model fitted to every
+// decision instant of the fitted recordings, scored leaving one recording (and direction) out,
+// and scored on the validation recordings without refitting.
+struct LaneChoiceReport {
+  std::vector<LaneChoiceComparison> models;
+  std::vector<double> validation_log_likelihood;  // per model, the fit to all fitted recordings
+  std::size_t validation_observations = 0, validation_changes = 0;
+  LaneChoiceModel chosen = LaneChoiceModel::kMobil;  // what the population takes
+  // The rate correction by simulation: the share of the fitted recordings' decision instants
+  // that start a change, that share in each simulated round (before its shift), and the total
+  // shift of the threshold (m/s^2, subtracted).
+  double fit_change_share = 0;
+  std::vector<double> simulated_change_share;
+  double threshold_shift = 0;
+};
+
 struct HighDCalibrationReport {
   std::string data_dir, description;
   std::string command_line;  // filled in by the CLI
@@ -81,6 +105,7 @@ struct HighDCalibrationReport {
   Ar1Fit wander;
   LaneChangeRates rates;
   FreeSpeedFit free_speed;
+  LaneChoiceReport lane_choice;
 };
 
 struct HighDCalibrationResult {

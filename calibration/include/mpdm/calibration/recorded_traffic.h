@@ -14,7 +14,9 @@
 
 #include "mpdm/calibration/car_following_data.h"
 #include "mpdm/calibration/fits.h"
+#include "mpdm/calibration/lane_choice.h"
 #include "mpdm/common/recording.h"
+#include "mpdm/policies/idm.h"
 
 namespace mpdm {
 
@@ -104,6 +106,41 @@ struct GapObservationOptions {
 std::vector<GapObservation> GapObservations(const TrafficIndex& index,
                                             std::span<const LaneCrossing> crossings,
                                             const GapObservationOptions& options = {});
+
+// ------------------------------------------------------------------------------------------------
+// Lane choice.
+
+struct LaneChoiceOptions {
+  // The drivers' IDM (T, s0, a, b, delta; v0 below), as MOBIL judges itself and the others.
+  IdmParams idm;
+  // A driver's desired speed: that of its class, or its own top speed where that is higher.
+  double car_desired_speed_mps = 36.0;
+  double truck_desired_speed_mps = 25.0;
+  // Brakings harder than this count as this (WithBrakingFloor of policies/mobil.h).
+  double safe_braking = 4.0;
+  // A decision every interval per vehicle (the traffic generator's decision_interval_s); the
+  // lane it moves to is chosen in the interval holding the start of its lateral action
+  // (ActionStart with the options below).
+  double decision_interval_s = 1.0;
+  double lateral_speed_mps = 0.1;
+  double max_lookback_s = 10.0;
+  // No decision is taken from an action start until this long after its crossing: changing and
+  // settling in are not choosing to keep the lane (the generator's cool-down is 4-9 s).
+  double after_change_s = 5.0;
+  // Only where this much road is seen ahead of the front and behind the rear: a leader or
+  // follower beyond the section's ends is unseen, not absent.
+  double visible_margin_m = 80.0;
+};
+
+// One decision instant every options.decision_interval_s of every track on a main lane, with one
+// option per adjacent main lane (LeftOf / RightOf of the road at the vehicle) and MOBIL's gains
+// (MobilAccelerationsOf with the real neighbours and lengths, WithBrakingFloor; others_gain is the
+// new follower's change plus the old follower's). Crossings between main lanes are the changes.
+// In track order, then time; every observation gets `group`.
+std::vector<LaneChoiceObservation> LaneChoiceObservations(const TrafficIndex& index,
+                                                          std::span<const LaneCrossing> crossings,
+                                                          const LaneChoiceOptions& options,
+                                                          int group = 0);
 
 // ------------------------------------------------------------------------------------------------
 // Lateral wander.

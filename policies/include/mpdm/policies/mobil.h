@@ -46,6 +46,12 @@ struct MobilScene {
 // traffic generator decides with this, and the calibration reads real traffic with it.
 MobilAccelerations MobilAccelerationsOf(const IdmParams& idm, const MobilScene& scene);
 
+// The accelerations with every braking harder than safe_braking counted as safe_braking. The
+// discrete lane choice (DriverPopulation::change_choice_scale) weighs how much a lane is wanted
+// by these: how hard its gap is to take at this moment is gap acceptance's business (it waits for
+// the gap), and a vehicle alongside would otherwise weigh as -9 b.
+MobilAccelerations WithBrakingFloor(MobilAccelerations acc, double safe_braking);
+
 struct MobilResult {
   bool safe = false;     // new_follower_after >= -safe_braking and self_after >= -safe_braking
   double incentive = 0;  // left side of the incentive criterion minus the threshold (and bias)

@@ -39,6 +39,13 @@ struct DriverPopulation {
   Distribution change_threshold = Distribution::Normal(0.2, 0.08, 0.05, 0.6);  // m/s^2
   double bias_right = 0.0;  // US freeways: no keep-right rule
   double safe_braking = 4.0;
+  // MOBIL as a discrete choice (calibration/lane_choice.h): at each decision a lane with
+  // incentive I (m/s^2, threshold and bias included) is chosen with probability
+  // exp(I / s) / (1 + sum exp(I_k / s)). s = 0 is MOBIL's deterministic rule (change when I > 0).
+  // Trucks' threshold is higher by truck_threshold_extra. Both optional in the JSON file
+  // (default 0).
+  double change_choice_scale = 0.0;    // s, m/s^2
+  double truck_threshold_extra = 0.0;  // m/s^2
   // Gap acceptance (bumper gaps at the start of the lateral action, m): a driver accepts a gap
   // only when both are at least its own minimum.
   Distribution min_lead_gap_m = Distribution::LogNormal(6.0, 4.0, 1.0, 40.0);

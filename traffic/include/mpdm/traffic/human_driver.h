@@ -13,7 +13,8 @@
 //   deciding    every decision_interval_s, staggered per driver, not within the first 60 m of
 //               the road (the traffic about to enter behind is not there yet): a mandatory need
 //               first (leave an on-ramp / auxiliary lane before it ends, reach the off-ramp
-//               before the diverge), else MOBIL on the adjacent main lanes; discretionary
+//               before the diverge), else MOBIL on the adjacent main lanes (its rule, or with
+//               a choice scale the calibrated discrete choice among them); discretionary
 //               decisions wait out a cool-down after the previous change.
 //   preparing   waiting for an acceptable gap: the bumper gaps at least the driver's minimum and
 //               the braking the change costs (self behind the new leader, the new follower, even
@@ -33,6 +34,7 @@
 // mainline driver (a missed exit); a mainline driver carried onto the off-ramp becomes an exiting
 // one. Both keep driving; the generator counts them.
 
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <random>
@@ -74,6 +76,10 @@ struct HumanDriverParams {
   double wander_amplitude_m = 0.25;  // lateral offset of the target from the lane centre
   double wander_period_s = 12.0;
   double wander_phase = 0.0;  // rad
+  // > 0: discretionary changes are a discrete choice (DriverPopulation::change_choice_scale),
+  // drawn from a stream of this seed and the decision's time, so that clones decide alike.
+  double choice_scale = 0.0;  // m/s^2
+  std::uint64_t choice_seed = 0;
   double decision_interval_s = 1.0;
   double decision_offset_s = 0.0;  // [0, decision_interval_s): staggers the decisions
   double cooldown_s = 6.0;         // after a completed or aborted change
@@ -150,6 +156,8 @@ class HumanDriver : public Driver {
   double LateralRoom(const World& world, std::size_t self, int lane) const;
   double Wander(double t, double speed) const;
   bool ContestedFromBeyond(const World& world, std::size_t self, int target) const;
+  // A uniform in [0, 1) for the discrete lane choice at decision time t.
+  double ChoiceUniform(double t) const;
   MobilResult Mobil(const World& world, std::size_t self, int lane, int target,
                     const IdmParams& idm) const;
   void Decide(const World& world, std::size_t self, int lane, double t, const Need& need);
