@@ -203,6 +203,38 @@ void CorrectChoiceRate(const HighDCalibrationOptions& options,
   Report(progress, "correcting the lane-change rate by simulation", kRounds, kRounds);
 }
 
+// The generator's path takes the drawn duration, but what the recordings show is the 5-95 % span
+// of the lateral motion (the logistic fit), which the preparation drift, the tracking's lag and
+// the path's own shape make longer or shorter than the planned path. The duration is scaled by
+// real over generated median, both measured the same way, until they are within 3 %.
+void CorrectLaneChangeDuration(const HighDCalibrationOptions& options, double reference_speed_mps,
+                               const CalibrationProgress& progress, DriverPopulation& p,
+                               HighDCalibrationReport& report) {
+  constexpr int kRounds = 3;
+  const double target = report.lane_changes.duration_s.median;
+  DurationCorrection& c = report.duration_correction;
+  for (int round = 0; round < kRounds && target > 0; ++round) {
+    Report(progress, "correcting the lane-change duration by simulation", round, kRounds);
+    std::vector<double> simulated;
+    for (const Recording& rec : Simulate(options.speed_scenario, reference_speed_mps,
+                                         options.choice_scenario_minutes, p)) {
+      for (const LaneChangeObservation& o :
+           AnalyseLaneChanges(rec, FindLaneCrossings(rec), options.lane_change)) {
+        if (o.accepted) simulated.push_back(o.fit.DurationS());
+      }
+    }
+    if (simulated.size() < 10) break;
+    const double median = Summarise(simulated).median;
+    c.simulated_median_s.push_back(median);
+    if (std::fabs(median / target - 1.0) < 0.03) break;
+    const double f = target / median;
+    c.factor *= f;
+    Distribution& d = p.lane_change_duration_s;
+    d = Distribution::Normal(d.mean * f, d.stddev * f, d.min * f, d.max * f);
+  }
+  Report(progress, "correcting the lane-change duration by simulation", kRounds, kRounds);
+}
+
 }  // namespace
 
 HighDCalibrationResult CalibrateOnRecordings(std::span<const Recording> fit,
@@ -369,6 +401,9 @@ HighDCalibrationResult CalibrateOnRecordings(std::span<const Recording> fit,
   if (!options.speed_scenario.empty() && p.change_choice_scale > 0) {
     CorrectChoiceRate(options, choice_options, result.reference_speed_mps, progress, p,
                       report.lane_choice);
+  }
+  if (!options.speed_scenario.empty()) {
+    CorrectLaneChangeDuration(options, result.reference_speed_mps, progress, p, report);
   }
   std::ostringstream prov;
   prov << "mpdm calibrate on highD recordings (non-commercial research use only, as highD): IDM "

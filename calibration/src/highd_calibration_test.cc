@@ -96,6 +96,12 @@ TEST_F(CalibrateOnGeneratedTraffic, LaneChangesAndGapsAreFoundAndFitted) {
   const double mean = population_->lane_change_duration_s.mean;
   EXPECT_GT(r.lane_changes.duration_s.median, mean / 1.5);
   EXPECT_LT(r.lane_changes.duration_s.median, mean * 1.5);
+  // The correction by simulation scales the measured durations (5-95 % of the motion) until
+  // generated ones measure alike; the population's planned mean must come back. (For these
+  // drivers the measured median, 4.54 s, is already close to the planned 4.5 s; on highD the
+  // correction is 0.85.)
+  ASSERT_FALSE(r.duration_correction.simulated_median_s.empty());
+  EXPECT_NEAR(result_->population.lane_change_duration_s.mean, mean, 0.1 * mean);
   // Critical gaps below the accepted ones, as every driver's own minimum is.
   ASSERT_GT(r.critical_gaps.drivers, 10u);
   EXPECT_LT(r.critical_gaps.lag_median(), r.accepted_lag.Median());

@@ -367,8 +367,21 @@ std::string HighDCalibrationMarkdown(const HighDCalibrationResult& result,
   md << "## Lane changes: duration and lateral profile\n\n"
      << "The logistic fit of [calibration.md](calibration.md#lane-changes) on every highD "
         "crossing between main lanes.\n\n"
-     << LaneChangeMarkdown(r.lane_changes) << "\n"
-     << "Population: lane_change_duration_s: " << DistributionText(p.lane_change_duration_s)
+     << LaneChangeMarkdown(r.lane_changes) << "\n";
+  const DurationCorrection& dc = r.duration_correction;
+  if (!dc.simulated_median_s.empty()) {
+    md << "The generator plans a path of the drawn duration, but what is measured is the 5-95 % "
+          "span of the lateral motion, which its preparation drift, tracking and path shape "
+          "change. So the duration is corrected by simulation (after the lane-choice correction "
+          "below): `"
+       << o.speed_scenario << "`, " << Fmt(o.choice_scenario_minutes, 0)
+       << " minutes per round, measured as above, scaled by real over generated median. Real "
+          "median "
+       << Fmt(r.lane_changes.duration_s.median, 2) << " s; generated per round:";
+    for (double x : dc.simulated_median_s) md << " " << Fmt(x, 2) << " s";
+    md << "; factor " << Fmt(dc.factor, 3) << " in all.\n\n";
+  }
+  md << "Population: lane_change_duration_s: " << DistributionText(p.lane_change_duration_s)
      << ".\n\n";
 
   const Ar1Fit& w = r.wander;

@@ -92,6 +92,13 @@ struct LaneChoiceReport {
   double threshold_shift = 0;
 };
 
+// The lane-change duration's correction by simulation: the generated median 5-95 % duration in
+// each round (before its scaling) and the factor applied to lane_change_duration_s in all.
+struct DurationCorrection {
+  std::vector<double> simulated_median_s;
+  double factor = 1.0;
+};
+
 struct HighDCalibrationReport {
   std::string data_dir, description;
   std::string command_line;  // filled in by the CLI
@@ -106,6 +113,7 @@ struct HighDCalibrationReport {
   LaneChangeRates rates;
   FreeSpeedFit free_speed;
   LaneChoiceReport lane_choice;
+  DurationCorrection duration_correction;
 };
 
 struct HighDCalibrationResult {
