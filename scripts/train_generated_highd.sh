@@ -4,6 +4,7 @@
 # highD test sets, beside the models trained on real highD (models/*.safetensors).
 #   scripts/train_generated_highd.sh [BUILD_DIR]     (about 5 minutes on 2 cores)
 #   MODELS=vbin FORCE=1 scripts/train_generated_highd.sh
+#   EXTRA_SEEDS="2 3" scripts/train_generated_highd.sh   (also training seeds 2 and 3, scored beside)
 # Data: highd-{free,dense,congested}, 15 minutes each, seeds 1-2 for training, 101 held out; the
 # population is traffic/data/population_highd.json (fitted to highD by `mpdm calibrate`), so the
 # traffic and the models carry highD's terms: non-commercial research use only.
@@ -34,11 +35,19 @@ for scenario in highd-free highd-dense highd-congested; do
 done
 for model in ${MODELS:-vbin vlstm}; do
   train_model "$mpdm" "$model" "$models/$model.safetensors" "$out" "${train[@]}"
+  # The spread over training seeds (the shipped model is seed 1): out/gen-highd/seedS/.
+  for s in ${EXTRA_SEEDS:-}; do
+    mkdir -p "$out/seed$s"
+    SEED=$s train_model "$mpdm" "$model" "$out/seed$s/$model.safetensors" "$out/seed$s" "${train[@]}"
+  done
 done
 compared=()
 for model in vbin vlstm; do
   [ -f "models/$model.safetensors" ] && compared+=("models/$model.safetensors")
   [ -f "$models/$model.safetensors" ] && compared+=("$models/$model.safetensors")
+  for s in ${EXTRA_SEEDS:-}; do
+    [ -f "$out/seed$s/$model.safetensors" ] && compared+=("$out/seed$s/$model.safetensors")
+  done
 done
 fit=()
 for id in 01 26 30 36; do fit+=(--data "$data/highd/${id}_tracks.csv.gz"); done

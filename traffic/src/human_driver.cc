@@ -150,6 +150,7 @@ struct HumanDriver::Topology {
   const Road* road = nullptr;
   std::vector<Node> nodes;  // by lane id
   double offramp_begin = kInf;
+  double upstream_end = kInf;  // where traffic enters the road (the lanes' first s_begin)
   double offramp_centre = 0;
   double main_right_centre = 0;  // centre offset of the rightmost main lane
   double lane_width = 3.66;
@@ -174,6 +175,7 @@ struct HumanDriver::Topology {
       n.kind = l.kind;
       n.s_begin = l.s_begin;
       n.s_end = l.s_end;
+      t->upstream_end = std::min(t->upstream_end, l.s_begin);
       if (l.kind == LaneKind::kMain) rightmost_main = l.id;
       if (l.kind == LaneKind::kOffRamp && l.s_begin < t->offramp_begin) {
         t->offramp_begin = l.s_begin;
@@ -743,9 +745,22 @@ Control HumanDriver::Prepare(const World& world, std::size_t self, int lane, dou
   const bool lead_short =
       lead.exists() &&
       (lead.gap < p.min_lead_gap || FollowNeighbor(world, p.idm, v, lead) < -p.safe_braking);
-  const bool lag_short = lag.exists() && (lag.gap < p.min_lag_gap ||
-                                          FollowLeader(p.idm, lag.speed, lag.gap, me.pose.v_long,
-                                                       me.state.accel) < -p.safe_braking);
+  bool lag_short = lag.exists() && (lag.gap < p.min_lag_gap ||
+                                    FollowLeader(p.idm, lag.speed, lag.gap, me.pose.v_long,
+                                                 me.state.accel) < -p.safe_braking);
+  // Behind the upstream end the traffic about to enter is not on the road yet. With nobody seen
+  // in a target lane that starts there, its next arrival is taken to enter at the end at that
+  // lane's speed (its vehicle ahead, else the free-flow speed: this driver's desired speed over
+  // its own factor): otherwise a driver just past the end takes a gap that a fast entering
+  // vehicle closes before either can react.
+  if (!lag.exists() && std::fabs(tn.s_begin - topo_->upstream_end) < kJoinTolerance) {
+    const double unseen_gap = (s - 0.5 * me.shape.length) - tn.s_begin;
+    const double lane_speed = lead.exists() ? lead.speed : idm.v0 / params_.desired_speed_factor;
+    const double entry_speed = std::max(v, lane_speed);
+    lag_short = unseen_gap < p.min_lag_gap ||
+                FollowLeader(p.idm, entry_speed, unseen_gap, me.pose.v_long, me.state.accel) <
+                    -p.safe_braking;
+  }
   // Out of a dead end the policy holds the vehicle behind its own-lane leader until the centre
   // is across: behind a slower vehicle queued at the end it would stop astride and block both
   // lanes, so it needs room to get across first.

@@ -102,6 +102,25 @@ TEST(HumanDriverTest, OvertakesAMuchSlowerLeaderThroughTheFreeLeftLane) {
   EXPECT_EQ(events[1].to_lane, 1);
 }
 
+TEST(HumanDriverTest, JustPastTheUpstreamEndTheUnseenEntryTrafficCountsAsALag) {
+  // A slow driver stuck behind a crawler with the left lane empty. 400 m into the road it moves
+  // over; 66 m in, the traffic about to enter that lane at 30 m/s is not on the road yet but
+  // would be on it before the change is done, and the driver waits.
+  const auto started_within = [](double s, double seconds) {
+    const Road road = TwoLaneRoad();
+    std::vector<std::unique_ptr<Driver>> drivers;
+    drivers.push_back(std::make_unique<HumanDriver>(TestParams(), HumanRoute{}));
+    drivers.push_back(Keeper(2.0));
+    Simulator sim(World(&road, {Car(1, 2, s, 5.0), Car(2, 2, s + 15.0, 2.0)}), std::move(drivers));
+    std::vector<LaneChangeEvent> events;
+    for (int k = 0; k < static_cast<int>(seconds * 10); ++k) sim.Step();
+    Human(sim, 1).TakeEvents(&events);
+    return !events.empty() && events[0].type == LaneChangeEvent::Type::kStarted;
+  };
+  EXPECT_TRUE(started_within(400.0, 3.0));
+  EXPECT_FALSE(started_within(66.0, 3.0));
+}
+
 TEST(HumanDriverTest, BlockedDriverWaitsDriftingThenGoesWhenTheGapOpens) {
   const Road road = TwoLaneRoad();
   std::vector<std::unique_ptr<Driver>> drivers;
