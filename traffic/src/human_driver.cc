@@ -749,11 +749,14 @@ Control HumanDriver::Prepare(const World& world, std::size_t self, int lane, dou
                                     FollowLeader(p.idm, lag.speed, lag.gap, me.pose.v_long,
                                                  me.state.accel) < -p.safe_braking);
   // Behind the upstream end the traffic about to enter is not on the road yet. With nobody seen
-  // in a target lane that starts there, its next arrival is taken to enter at the end at that
-  // lane's speed (its vehicle ahead, else the free-flow speed: this driver's desired speed over
-  // its own factor): otherwise a driver just past the end takes a gap that a fast entering
-  // vehicle closes before either can react.
-  if (!lag.exists() && std::fabs(tn.s_begin - topo_->upstream_end) < kJoinTolerance) {
+  // in a target lane that starts there, for a change by choice, its next arrival is taken to enter
+  // at the end at that lane's speed (its vehicle ahead, else the free-flow speed: this driver's
+  // desired speed over its own factor): otherwise a driver just past the end takes a gap that a
+  // fast entering vehicle closes before either can react. A mandatory change (an on-ramp merging
+  // near the end, as on I-80) is left to its urgency: judged this way its queue stalls (i80-dense
+  // fell from 16 to 10 m/s).
+  if (reason_ == LaneChangeReason::kDiscretionary && !lag.exists() &&
+      std::fabs(tn.s_begin - topo_->upstream_end) < kJoinTolerance) {
     const double unseen_gap = (s - 0.5 * me.shape.length) - tn.s_begin;
     const double lane_speed = lead.exists() ? lead.speed : idm.v0 / params_.desired_speed_factor;
     const double entry_speed = std::max(v, lane_speed);
