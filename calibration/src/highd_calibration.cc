@@ -20,18 +20,12 @@ void Report(const CalibrationProgress& progress, std::string_view stage, std::si
   if (progress) progress(stage, done, total);
 }
 
-double SectionEnd(const Road& road) {
-  double end = 0;
-  for (const Lane& l : road.lanes()) end = std::max(end, l.s_end);
-  return end;
-}
-
 // Free driving: nothing ahead in the lane within the time gap, where the section ahead is long
 // enough to have shown it. One mean speed per vehicle, so long tracks do not weigh more.
 void AddFreeSpeeds(const TrafficIndex& index, double free_time_gap_s, double free_distance_m,
                    std::vector<double>& cars, std::vector<double>& trucks) {
   const Recording& rec = index.recording();
-  const double end = SectionEnd(rec.road);
+  const double end = rec.road.s_end();
   for (std::size_t ti = 0; ti < rec.tracks.size(); ++ti) {
     const Track& t = rec.tracks[ti];
     double sum = 0;
@@ -107,8 +101,6 @@ std::vector<LaneChoiceObservation> ReadLaneChoices(std::span<const Recording> re
   return out;
 }
 
-// The candidate models by held-out likelihood; the population takes the best of those the
-// generator can drive (every one with MOBIL's terms).
 // The lane-choice reading with the fitted IDM medians and desired speeds.
 LaneChoiceOptions FittedLaneChoiceOptions(LaneChoiceOptions options,
                                           const HighDCalibrationReport& report,
@@ -126,11 +118,9 @@ LaneChoiceOptions FittedLaneChoiceOptions(LaneChoiceOptions options,
 }
 
 double ChangeShare(std::span<const LaneChoiceObservation> observations) {
-  std::size_t changes = 0;
-  for (const LaneChoiceObservation& o : observations) changes += o.chosen >= 0 ? 1 : 0;
-  return observations.empty()
-             ? 0.0
-             : static_cast<double>(changes) / static_cast<double>(observations.size());
+  return observations.empty() ? 0.0
+                              : static_cast<double>(CountChanges(observations)) /
+                                    static_cast<double>(observations.size());
 }
 
 // `scenario` generated with `population`, its free-flow speed the real cars' median free speed.
@@ -144,6 +134,8 @@ std::vector<Recording> Simulate(const std::string& scenario_name, double referen
   return BuildRecordings(GenerateTraffic(scenario, g).table);
 }
 
+// The candidate models by held-out likelihood; the population takes the best of those the
+// generator can drive (every one with MOBIL's terms).
 LaneChoiceReport FitLaneChoices(std::span<const Recording> fit,
                                 std::span<const Recording> validation,
                                 const LaneChoiceOptions& options,
@@ -156,7 +148,7 @@ LaneChoiceReport FitLaneChoices(std::span<const Recording> fit,
   const std::vector<LaneChoiceObservation> held_out = ReadLaneChoices(validation, options);
   LaneChoiceReport out;
   out.fit_change_share = ChangeShare(observations);
-  for (const LaneChoiceObservation& o : held_out) out.validation_changes += o.chosen >= 0 ? 1 : 0;
+  out.validation_changes = CountChanges(held_out);
   out.validation_observations = held_out.size();
   double best = -std::numeric_limits<double>::infinity();
   for (std::size_t k = 0; k < std::size(kModels); ++k) {

@@ -110,6 +110,12 @@ class LaneChoiceCost final : public ceres::FirstOrderFunction {
 
 }  // namespace
 
+std::size_t CountChanges(std::span<const LaneChoiceObservation> observations) {
+  std::size_t n = 0;
+  for (const LaneChoiceObservation& o : observations) n += o.chosen >= 0 ? 1 : 0;
+  return n;
+}
+
 const char* Name(LaneChoiceModel model) {
   switch (model) {
     case LaneChoiceModel::kRate:
@@ -145,7 +151,7 @@ LaneChoiceFit FitLaneChoice(std::span<const LaneChoiceObservation> observations,
   LaneChoiceFit fit;
   fit.model = model;
   fit.observations = observations.size();
-  for (const LaneChoiceObservation& o : observations) fit.changes += o.chosen >= 0 ? 1 : 0;
+  fit.changes = CountChanges(observations);
   CheckArgument(fit.observations >= 10 && fit.changes >= 2, "observations",
                 "need at least 10 decision instants and 2 lane changes");
   const Design design = MakeDesign(observations, model);

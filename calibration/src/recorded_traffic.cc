@@ -223,11 +223,7 @@ std::vector<LaneChoiceObservation> LaneChoiceObservations(const TrafficIndex& in
   CheckArgument(options.decision_interval_s >= kFrameS, "options.decision_interval_s",
                 "must be at least one frame");
   const Recording& rec = index.recording();
-  double begin = kInf, end = -kInf;
-  for (const Lane& l : rec.road.lanes()) {
-    begin = std::min(begin, l.s_begin);
-    end = std::max(end, l.s_end);
-  }
+  const double begin = rec.road.s_begin(), end = rec.road.s_end();
   // Per track: the changes between main lanes as (action start, crossing).
   std::vector<std::vector<std::pair<std::int32_t, const LaneCrossing*>>> changes(rec.tracks.size());
   for (const LaneCrossing& c : crossings) {

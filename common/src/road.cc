@@ -205,6 +205,20 @@ Road Road::FromSpec(const SyntheticRoadSpec& spec) {
   return Road(spec.location, ReferenceLine(spec.length, spec.curvature), std::move(lanes));
 }
 
+double Road::s_begin() const {
+  if (lanes_.empty()) return 0.0;
+  double s = lanes_.front().s_begin;
+  for (const Lane& l : lanes_) s = std::min(s, l.s_begin);
+  return s;
+}
+
+double Road::s_end() const {
+  if (lanes_.empty()) return 0.0;
+  double s = lanes_.front().s_end;
+  for (const Lane& l : lanes_) s = std::max(s, l.s_end);
+  return s;
+}
+
 bool Road::HasLane(int id) const { return FindLane(lanes_, id) != nullptr; }
 
 const Lane& Road::lane(int id) const {

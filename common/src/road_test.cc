@@ -78,6 +78,21 @@ TEST(RoadTest, FromSpecMainLanesLeftToRight) {
   EXPECT_FALSE(road.IsMain(6));
 }
 
+TEST(RoadTest, SpanRunsFromTheFirstLaneBeginToTheLastLaneEnd) {
+  const Road spec = Road::FromSpec(SyntheticRoadSpec{});
+  EXPECT_EQ(spec.s_begin(), 0.0);
+  EXPECT_EQ(spec.s_end(), 640.0);
+  // Lanes 1..5 over [30 + 10 k, 600 - 10 k], k = id - 1, listed last lane first.
+  std::vector<Lane> lanes(spec.lanes().rbegin(), spec.lanes().rend());
+  for (Lane& l : lanes) {
+    l.s_begin = 30.0 + 10.0 * (l.id - 1);
+    l.s_end = 600.0 - 10.0 * (l.id - 1);
+  }
+  const Road road("test", spec.reference(), lanes);
+  EXPECT_EQ(road.s_begin(), 30.0);
+  EXPECT_EQ(road.s_end(), 600.0);
+}
+
 TEST(RoadTest, LaneCentresAre366Apart) {
   const Road road = Road::FromSpec(SyntheticRoadSpec{});
   const Polyline lane1 = road.LaneCentre(1);

@@ -150,7 +150,7 @@ struct HumanDriver::Topology {
   const Road* road = nullptr;
   std::vector<Node> nodes;  // by lane id
   double offramp_begin = kInf;
-  double upstream_end = kInf;  // where traffic enters the road (the lanes' first s_begin)
+  double upstream_end = 0;  // where traffic enters the road (Road::s_begin)
   double offramp_centre = 0;
   double main_right_centre = 0;  // centre offset of the rightmost main lane
   double lane_width = 3.66;
@@ -168,6 +168,7 @@ struct HumanDriver::Topology {
     if (lanes.empty()) return t;
     t->nodes.resize(static_cast<std::size_t>(lanes.back().id) + 1);
     t->lane_width = lanes.front().width(lanes.front().s_begin);
+    t->upstream_end = road.s_begin();
     int rightmost_main = 0;
     for (const Lane& l : lanes) {
       Node& n = t->nodes[static_cast<std::size_t>(l.id)];
@@ -175,7 +176,6 @@ struct HumanDriver::Topology {
       n.kind = l.kind;
       n.s_begin = l.s_begin;
       n.s_end = l.s_end;
-      t->upstream_end = std::min(t->upstream_end, l.s_begin);
       if (l.kind == LaneKind::kMain) rightmost_main = l.id;
       if (l.kind == LaneKind::kOffRamp && l.s_begin < t->offramp_begin) {
         t->offramp_begin = l.s_begin;

@@ -35,6 +35,9 @@ struct LaneChoiceObservation {
   int group = 0;  // what held-out evaluation leaves out together (e.g. the recording)
 };
 
+// How many of `observations` end in a lane change.
+std::size_t CountChanges(std::span<const LaneChoiceObservation> observations);
+
 enum class LaneChoiceModel {
   kRate,         // x = (1, side): a constant rate per side, blind to the traffic
   kSelfish,      // x = (self_gain, 1, side): MOBIL with politeness 0

@@ -83,6 +83,10 @@ class Road {
   const std::string& location() const { return location_; }
   const Polyline& reference() const { return reference_; }
   const std::vector<Lane>& lanes() const { return lanes_; }  // sorted by id
+  // The stretch of road its lanes cover: the least s_begin and the greatest s_end (0, 0 without
+  // lanes). Traffic enters at the first and leaves at the second.
+  double s_begin() const;
+  double s_end() const;
   bool HasLane(int id) const;
   // Throws std::out_of_range("unknown lane N on road LOCATION").
   const Lane& lane(int id) const;
