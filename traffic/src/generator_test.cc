@@ -261,7 +261,23 @@ TEST(GeneratorTest, ExitingVehiclesReachTheOffRampThroughTheAuxiliaryLane) {
   EXPECT_GT(g.recorded.exited_offramp, 0);
   EXPECT_LT(g.recorded.missed_exits, g.recorded.exited_offramp);
   std::map<std::int64_t, std::vector<int>> lanes;
-  for (const NgsimRow& r : g.table.rows) lanes[r.vehicle_id].push_back(r.lane_id);
+  std::int64_t last_frame = 0;
+  for (const NgsimRow& r : g.table.rows) {
+    lanes[r.vehicle_id].push_back(r.lane_id);
+    last_frame = std::max(last_frame, r.frame_id);
+  }
+  std::map<std::int64_t, std::int64_t> final_frame;
+  for (const NgsimRow& r : g.table.rows) final_frame[r.vehicle_id] = r.frame_id;
+  // Every vehicle gone before the end of the run left the road where it was last seen: those
+  // last seen on the off-ramp left by it, even when the last step took them past its end.
+  long left_by_offramp = 0, left = 0;
+  for (const auto& [id, seq] : lanes) {
+    if (final_frame[id] == last_frame) continue;
+    ++left;
+    if (seq.back() == 8) ++left_by_offramp;
+  }
+  EXPECT_EQ(left, g.recorded.exited);
+  EXPECT_EQ(left_by_offramp, g.recorded.exited_offramp);
   int via_offramp = 0;
   for (const auto& [id, seq] : lanes) {
     const auto first8 = std::find(seq.begin(), seq.end(), 8);

@@ -67,6 +67,9 @@ struct VehicleInfo {
   bool routed_exit = false;
   VehicleClass vehicle_class = VehicleClass::kAuto;
   double off_road_s = 0;
+  // The last lane it was on: a vehicle that reached the end of the road within the step may
+  // already be past its lane's end (lane 0), and it left by that lane.
+  int last_lane = 0;
 };
 
 // Arrival process of one lane: shifted exponential headways with the demanded mean.
@@ -357,10 +360,10 @@ void TrafficSimulation::Step(TrafficCounters& c) {
     VehicleInfo& vi = m.info[static_cast<std::size_t>(v.id)];
     // The end of the road, or of an off-ramp that ends before it (a road extended downstream,
     // as the closed-loop evaluation's is).
-    const bool on_offramp =
-        v.pose.lane_id != 0 && road.lane(v.pose.lane_id).kind == LaneKind::kOffRamp;
+    if (v.pose.lane_id != 0) vi.last_lane = v.pose.lane_id;
+    const bool on_offramp = vi.last_lane != 0 && road.lane(vi.last_lane).kind == LaneKind::kOffRamp;
     const double end =
-        on_offramp ? std::min(road_length, road.lane(v.pose.lane_id).s_end) : road_length;
+        on_offramp ? std::min(road_length, road.lane(vi.last_lane).s_end) : road_length;
     const bool at_end = v.pose.s + 0.5 * v.shape.length >= end;
     vi.off_road_s = v.pose.lane_id == 0 ? vi.off_road_s + kDt : 0.0;
     if (at_end) {
