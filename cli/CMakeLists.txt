@@ -51,3 +51,11 @@ if(TARGET mpdm_planner)
 endif()
 
 mpdm_add_test(cli_framework_test SOURCES command_test.cc DEPS mpdm_cli_framework)
+
+# The validation figure of `mpdm calibrate`, a library so that it is unit-tested.
+add_library(mpdm_calibration_plots STATIC calibration_plots.cc)
+target_include_directories(mpdm_calibration_plots PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(mpdm_calibration_plots PUBLIC mpdm::calibration mpdm::viz
+  PRIVATE mpdm_warnings)
+target_link_libraries(mpdm PRIVATE mpdm_calibration_plots)
+mpdm_add_test(calibration_plots_test SOURCES calibration_plots_test.cc DEPS mpdm_calibration_plots)

@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "calibration_plots.h"
 #include "command.h"
 #include "mpdm/calibration/calibration.h"
 #include "mpdm/calibration/data_sources.h"
@@ -267,6 +268,7 @@ int RunCalibrate(const ParsedArgs& args) {
   HighDCalibrationResult highd;
   const bool with_highd = !sources.highd.fit.empty();
   ValidationResult highd_validation, highd_baseline;
+  TrafficSamples highd_generated, highd_generated_baseline;
   if (with_highd) {
     {
       StageProgress stages;
@@ -290,10 +292,10 @@ int RunCalibrate(const ParsedArgs& args) {
     };
     std::fprintf(stderr, "validating %s against the held-out highD recordings\n",
                  highd_scenario.name.c_str());
-    highd_validation =
-        Validate(highd.validation_samples, samples_of(highd.population, "highD population"));
-    highd_baseline =
-        Validate(highd.validation_samples, samples_of(result.population, "NGSIM population"));
+    highd_generated = samples_of(highd.population, "highD population");
+    highd_generated_baseline = samples_of(result.population, "NGSIM population");
+    highd_validation = Validate(highd.validation_samples, highd_generated);
+    highd_baseline = Validate(highd.validation_samples, highd_generated_baseline);
   }
 
   ValidationResult validation;
@@ -328,7 +330,8 @@ int RunCalibrate(const ParsedArgs& args) {
   command += " --out-population " + population_path + " --out-doc " + doc_path;
   if (with_highd) {
     command += " --out-highd-population " + args.Get("--out-highd-population") +
-               " --out-highd-doc " + args.Get("--out-highd-doc") + " --validate-highd-scenario " +
+               " --out-highd-doc " + args.Get("--out-highd-doc") + " --out-highd-figure " +
+               args.Get("--out-highd-figure") + " --validate-highd-scenario " +
                args.Get("--validate-highd-scenario");
   }
   if (validate) command += " --validate-scenario " + scenario.name;
@@ -345,8 +348,21 @@ int RunCalibrate(const ParsedArgs& args) {
     highd.report.command_line = command;
     EnsureParent(highd_population);
     SavePopulation(highd.population, highd_population);
-    WriteText(highd_doc, HighDCalibrationMarkdown(highd, &highd_validation, &highd_baseline));
-    std::fprintf(stderr, "wrote %s and %s\n", highd_population.c_str(), highd_doc.c_str());
+    const std::string figure = args.Get("--out-highd-figure");
+    const std::vector<SampleSide> sides = {
+        {"real, held out", &highd.validation_samples},
+        {"generated, highD population", &highd_generated},
+        {"generated, NGSIM population", &highd_generated_baseline}};
+    EnsureParent(figure);
+    ValidationCdfFigure(sides, "Validation: " + highd_scenario.name + " against held-out highD")
+        .SavePng(figure);
+    const std::filesystem::path doc_dir = std::filesystem::absolute(highd_doc).parent_path();
+    WriteText(highd_doc,
+              HighDCalibrationMarkdown(
+                  highd, &highd_validation, &highd_baseline,
+                  std::filesystem::absolute(figure).lexically_relative(doc_dir).generic_string()));
+    std::fprintf(stderr, "wrote %s, %s and %s\n", highd_population.c_str(), highd_doc.c_str(),
+                 figure.c_str());
   }
   WriteText(doc_path, CalibrationMarkdown(result, v));
   std::fprintf(stderr, "wrote %s and %s\n", population_path.c_str(), doc_path.c_str());
@@ -411,6 +427,10 @@ void RegisterCalibrateCommand(Registry& registry) {
                     .value_name = "FILE.md",
                     .help = "documentation of the highD fits and validation",
                     .default_value = "docs/calibration-highd.md"},
+                   {.name = "--out-highd-figure",
+                    .value_name = "FILE.png",
+                    .help = "distribution functions of the highD validation, embedded in the doc",
+                    .default_value = "docs/images/calibration-highd-validation.png"},
                    {.name = "--validate-highd-scenario",
                     .value_name = "NAME",
                     .help = "the scenario validated against the held-out highD recordings",

@@ -243,7 +243,7 @@ std::string CalibrationMarkdown(const CalibrationResult& result,
 
 std::string HighDCalibrationMarkdown(const HighDCalibrationResult& result,
                                      const ValidationResult* calibrated,
-                                     const ValidationResult* baseline) {
+                                     const ValidationResult* baseline, const std::string& figure) {
   const HighDCalibrationReport& r = result.report;
   const HighDCalibrationOptions& o = r.options;
   const DriverPopulation& p = result.population;
@@ -547,6 +547,11 @@ std::string HighDCalibrationMarkdown(const HighDCalibrationResult& result,
       md << " | " << Fmt(baseline->generated_lane_changes_per_vehicle_km, 3) << " | ";
     }
     md << " |\n\n";
+    if (!figure.empty()) {
+      md << "![Distribution functions of the held-out recording and of the generated traffic, "
+            "one panel per statistic above]("
+         << figure << ")\n\n";
+    }
   }
   return md.str();
 }

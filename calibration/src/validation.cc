@@ -286,35 +286,45 @@ TrafficSamples TrafficSamplesFromRecordings(std::span<const Recording> recording
   return out;
 }
 
+std::span<const SampleStatistic> SampleStatistics() {
+  static constexpr SampleStatistic kStatistics[] = {
+      {"speed", "speed", "m/s", &TrafficSamples::speed_mps, false},
+      {"time headway", "time headway", "s", &TrafficSamples::time_headway_s, false},
+      {"lane-change duration (5-95 %)", "lane-change duration", "s",
+       &TrafficSamples::lane_change_duration_s, false},
+      {"lateral speed at the crossing", "lateral speed at crossing", "m/s",
+       &TrafficSamples::lateral_speed_at_crossing_mps, false},
+      {"accepted lead gap", "lead gap", "m", &TrafficSamples::accepted_lead_gap_m, false},
+      {"accepted lag gap", "lag gap", "m", &TrafficSamples::accepted_lag_gap_m, false},
+      {"lane (1 = next to the median)", "lane", "", &TrafficSamples::lane, true},
+      {"lane keepers' offset from the lane centre", "keepers' offset", "m",
+       &TrafficSamples::keeper_offset_m, true},
+      {"lane keepers' lateral speed", "keepers' lateral speed", "m/s",
+       &TrafficSamples::keeper_lateral_speed_mps, true},
+  };
+  return kStatistics;
+}
+
+bool Compared(const SampleStatistic& stat, const TrafficSamples& a, const TrafficSamples& b) {
+  return !stat.full_traffic || (!a.lane.empty() && !b.lane.empty());
+}
+
 ValidationResult Validate(const TrafficSamples& real, const TrafficSamples& generated) {
   ValidationResult v;
   v.real_description = real.description;
   v.generated_description = generated.description;
-  const auto add = [&](const char* name, const char* unit, const std::vector<double>& a,
-                       const std::vector<double>& b) {
+  for (const SampleStatistic& stat : SampleStatistics()) {
+    if (!Compared(stat, real, generated)) continue;
+    const std::vector<double>& a = real.*stat.values;
+    const std::vector<double>& b = generated.*stat.values;
     ComparedStatistic s;
-    s.name = name;
-    s.unit = unit;
+    s.name = stat.name;
+    s.unit = stat.unit;
     s.real = Summarise(a);
     s.generated = Summarise(b);
     s.ks = KolmogorovSmirnov(a, b);
     s.histogram = CompareHistogram(a, b, 10);
     v.statistics.push_back(std::move(s));
-  };
-  add("speed", "m/s", real.speed_mps, generated.speed_mps);
-  add("time headway", "s", real.time_headway_s, generated.time_headway_s);
-  add("lane-change duration (5-95 %)", "s", real.lane_change_duration_s,
-      generated.lane_change_duration_s);
-  add("lateral speed at the crossing", "m/s", real.lateral_speed_at_crossing_mps,
-      generated.lateral_speed_at_crossing_mps);
-  add("accepted lead gap", "m", real.accepted_lead_gap_m, generated.accepted_lead_gap_m);
-  add("accepted lag gap", "m", real.accepted_lag_gap_m, generated.accepted_lag_gap_m);
-  if (!real.lane.empty() && !generated.lane.empty()) {
-    add("lane (1 = next to the median)", "", real.lane, generated.lane);
-    add("lane keepers' offset from the lane centre", "m", real.keeper_offset_m,
-        generated.keeper_offset_m);
-    add("lane keepers' lateral speed", "m/s", real.keeper_lateral_speed_mps,
-        generated.keeper_lateral_speed_mps);
   }
   v.real_lane_changes = real.lane_changes;
   v.generated_lane_changes = generated.lane_changes;

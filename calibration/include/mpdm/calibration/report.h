@@ -18,10 +18,12 @@ std::string CalibrationMarkdown(const CalibrationResult& result,
 // The text of docs/calibration-highd.md: the recordings read, every highD fit with its data,
 // method and error, the resulting population, and, when given, the validation against the
 // held-out recordings: generated traffic with the fitted population (`calibrated`) side by side
-// with the same scenario driven by today's population (`baseline`, may be null).
+// with the same scenario driven by today's population (`baseline`, may be null). A non-empty
+// `figure` (a path relative to the doc) is embedded below the validation table.
 std::string HighDCalibrationMarkdown(const HighDCalibrationResult& result,
                                      const ValidationResult* calibrated,
-                                     const ValidationResult* baseline);
+                                     const ValidationResult* baseline,
+                                     const std::string& figure = "");
 
 // The validation section of docs/calibration.md (starts with a "## Validation" heading).
 std::string ValidationMarkdown(const ValidationResult& result);

@@ -89,6 +89,20 @@ struct ValidationResult {
   double real_lane_changes_per_vehicle_km = 0, generated_lane_changes_per_vehicle_km = 0;
 };
 
+// One statistic of TrafficSamples as the validation compares it. Validate and the validation
+// figures take the same list, in report order; the `full_traffic` ones (lane, lane keepers) are
+// compared only when both sides are recordings of full traffic (both have lane samples).
+struct SampleStatistic {
+  const char* name;        // "lane keepers' offset from the lane centre"
+  const char* short_name;  // "keepers' offset", for figure panels
+  const char* unit;        // "m/s" ("" for the lane)
+  std::vector<double> TrafficSamples::*values;
+  bool full_traffic;
+};
+std::span<const SampleStatistic> SampleStatistics();
+// Whether `stat` is compared between samples a and b.
+bool Compared(const SampleStatistic& stat, const TrafficSamples& a, const TrafficSamples& b);
+
 ValidationResult Validate(const TrafficSamples& real, const TrafficSamples& generated);
 
 }  // namespace mpdm
