@@ -27,6 +27,7 @@ void VisitPolicyParams(Params& p, const std::string& prefix, Visit&& visit) {
   visit(prefix + "min_lead_gap", p.min_lead_gap);
   visit(prefix + "min_lag_gap", p.min_lag_gap);
   visit(prefix + "acc_coolness", p.acc_coolness);
+  visit(prefix + "gap_coolness", p.gap_coolness);
   visit(prefix + "lane_change_max_lateral_accel", p.path.max_lateral_accel);
   visit(prefix + "lane_change_min_duration", p.path.min_duration);
 }

@@ -150,6 +150,23 @@ std::optional<int> Adjacent(const Road& road, int lane, double s, LateralIntent 
   return direction == LateralIntent::kLeft ? road.LeftOf(lane, s) : road.RightOf(lane, s);
 }
 
+// The acceleration of a vehicle at speed v behind a leader `gap` ahead, as lane-change decisions
+// estimate it (PolicyParams::gap_coolness).
+double ChangeCost(const IdmParams& p, double v, double gap, double v_lead, double a_lead,
+                  double coolness) {
+  return coolness > 0.0 ? AccAcceleration(p, v, gap, v_lead, a_lead, coolness)
+                        : IdmAcceleration(p, v, gap, v_lead);
+}
+
+// The new follower behind the changing vehicle `self`. Its own parameters are unknown: it is
+// assumed to drive like the nominal IDM.
+double FollowerCost(const World& world, std::size_t self, const Neighbor& follower,
+                    const PolicyParams& params) {
+  const World::Vehicle& v = world.vehicle(self);
+  return ChangeCost(params.idm, follower.speed, follower.gap, v.pose.v_long, v.state.accel,
+                    params.gap_coolness);
+}
+
 // Gap acceptance in `target` at the vehicle's s: no overlap, bumper gaps of at least
 // min_lead_gap / min_lag_gap, and neither the vehicle behind its new leader nor the new follower
 // behind it would brake harder than safe_braking.
@@ -169,12 +186,12 @@ bool GapAcceptable(const World& world, std::size_t self, int target, const IdmPa
     return false;
   }
   if (leader.exists() &&
-      IdmAcceleration(idm, v.state.speed, leader.gap, leader.speed) < -params.safe_braking) {
+      ChangeCost(idm, v.state.speed, leader.gap, leader.speed,
+                 world.vehicle(static_cast<std::size_t>(leader.index)).state.accel,
+                 params.gap_coolness) < -params.safe_braking) {
     return false;
   }
-  // The follower's own parameters are unknown: it is assumed to drive like the nominal IDM.
-  return !follower.exists() || IdmAcceleration(params.idm, follower.speed, follower.gap,
-                                               v.pose.v_long) >= -params.safe_braking;
+  return !follower.exists() || FollowerCost(world, self, follower, params) >= -params.safe_braking;
 }
 
 // Abort while the centre is still in the origin lane: the target gap has closed (an overlap, or
@@ -190,8 +207,7 @@ bool MustAbort(const World& world, std::size_t self, int origin, int target,
   if (leader.exists() && leader.gap < 0.0) return true;
   const Neighbor follower = world.Follower(self, target);
   if (!follower.exists()) return false;
-  return follower.gap < 0.0 || IdmAcceleration(params.idm, follower.speed, follower.gap,
-                                               v.pose.v_long) < -params.abort_braking;
+  return follower.gap < 0.0 || FollowerCost(world, self, follower, params) < -params.abort_braking;
 }
 
 }  // namespace
@@ -232,6 +248,10 @@ void Validate(const PolicyParams& p) {
   if (!(p.acc_coolness >= 0.0 && p.acc_coolness <= 1.0)) {
     MPDM_CHECK_ARGUMENT(false, "acc_coolness",
                         "must be in [0, 1], got " + FormatNumber(p.acc_coolness));
+  }
+  if (!(p.gap_coolness >= 0.0 && p.gap_coolness <= 1.0)) {
+    MPDM_CHECK_ARGUMENT(false, "gap_coolness",
+                        "must be in [0, 1], got " + FormatNumber(p.gap_coolness));
   }
   if (!(std::isfinite(p.safe_braking) && p.safe_braking > 0.0)) {
     MPDM_CHECK_ARGUMENT(false, "safe_braking",

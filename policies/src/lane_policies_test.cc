@@ -102,6 +102,7 @@ TEST(LanePoliciesTest, ValidateNamesTheField) {
   check("pure_pursuit.min_lookahead", [](PolicyParams& p) { p.pure_pursuit.min_lookahead = 0; });
   check("path.sample_step", [](PolicyParams& p) { p.path.sample_step = -1.0; });
   check("speed_delta", [](PolicyParams& p) { p.speed_delta = -0.5; });
+  check("gap_coolness", [](PolicyParams& p) { p.gap_coolness = 1.5; });
   check("safe_braking", [](PolicyParams& p) { p.safe_braking = 0.0; });
   check("abort_braking", [](PolicyParams& p) { p.abort_braking = 2.0; });  // below safe_braking
   ExpectNames("direction",
@@ -290,6 +291,35 @@ TEST(LaneChangePolicyTest, WaitsUntilTheGapIsAsLongAsTheDriverWants) {
   EXPECT_GE(gap, 10.0);
   EXPECT_LT(gap, 10.5);
   EXPECT_NEAR(start_step * 0.1, 4.25, 0.3);
+}
+
+TEST(LaneChangePolicyTest, JudgesTheFollowersBrakingWithTheModelItIsGiven) {
+  // A car 18 m behind in the target lane at the same speed (20 m/s, its desired speed, so only
+  // the interaction term acts): plain IDM has it brake -a (s* / s)^2 = -(2 + 20 * 1.5)^2 / 18^2
+  // = -3.16 m/s^2, the ACC blend with coolness 0.99 only about -1.47 (b tanh, the CAH being 0
+  // with nobody accelerating). With safe_braking 2 the first refuses the gap and the second
+  // takes it.
+  const Road road = StraightRoad();
+  const double gap = 18.0;
+  PolicyParams idm_judge = WithDesiredSpeed(20.0);
+  idm_judge.safe_braking = 2.0;
+  const IdmParams& nominal = idm_judge.idm;
+  ASSERT_LT(IdmAcceleration(nominal, 20.0, gap, 20.0), -idm_judge.safe_braking);
+  ASSERT_GT(AccAcceleration(nominal, 20.0, gap, 20.0, 0.0, 0.99), -idm_judge.safe_braking);
+  PolicyParams acc_judge = idm_judge;
+  acc_judge.gap_coolness = 0.99;
+  for (const auto& [params, expected] : {std::pair{idm_judge, LaneChangePhase::kWaiting},
+                                         std::pair{acc_judge, LaneChangePhase::kChanging}}) {
+    std::vector<std::unique_ptr<Driver>> drivers;
+    drivers.push_back(
+        std::make_unique<LaneChangePolicy>(params, LateralIntent::kLeft, SpeedVariant::kKeep));
+    drivers.push_back(std::make_unique<ScriptedDriver>(100.0, 0.0));
+    Simulator sim(
+        World(&road, {Car(1, road, 3, 500.0, 20.0), Car(2, road, 2, 500.0 - 4.5 - gap, 20.0)}),
+        std::move(drivers));
+    sim.Step();
+    EXPECT_EQ(AsLaneChange(sim, 0).phase(), expected) << "gap_coolness " << params.gap_coolness;
+  }
 }
 
 TEST(LaneChangePolicyTest, AbortsBackToTheOriginLaneWhenTheTargetGapCloses) {

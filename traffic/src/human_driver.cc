@@ -63,9 +63,9 @@ constexpr double kMaxForcing = 0.5;
 constexpr double kForcingTime = 20.0;
 // Share of safe_braking a discretionary change may cost the new follower (urgency raises it).
 constexpr double kAcceptedBrakingShare = 0.25;
-// The braking thresholds handed to the LaneChangePolicy: its IDM-based tests are replaced by the
-// driver's own (above); it still refuses and aborts on overlaps.
-constexpr double kPolicyBrakingTest = 1000.0;  // m/s^2
+// Astride the line out of a lane that ends, the change is forced: only an overlap stops it (the
+// braking thresholds handed to the LaneChangePolicy then).
+constexpr double kForcedBraking = 1000.0;  // m/s^2
 // Shortest lane-change path (m), whatever the speed.
 constexpr double kMinPathLength = 30.0;
 // Below this speed (m/s) the wander shrinks in proportion: crawling drivers do not weave.
@@ -88,9 +88,11 @@ constexpr double kMinLateralAccel = 0.6;
 
 double Clamp01(double x) { return std::clamp(x, 0.0, 1.0); }
 
-// Following a leader as people do: the ACC model (IDM + CAH, idm.h).
+// Following a leader as people do: the ACC model (IDM + CAH, idm.h), with Kesting et al.'s
+// coolness; lane changes are judged with it too (PolicyParams::gap_coolness).
+constexpr double kCoolness = 0.99;
 double FollowLeader(const IdmParams& p, double v, double gap, double v_lead, double a_lead) {
-  return AccAcceleration(p, v, gap, v_lead, a_lead);
+  return AccAcceleration(p, v, gap, v_lead, a_lead, kCoolness);
 }
 
 // The nearest vehicle ahead of (behind) vehicle `self` in `target` whose centre is not in
@@ -279,8 +281,9 @@ HumanDriverParams DrawHumanDriverParams(const DriverPopulation& population, doub
   h.mobil.safe_braking = population.safe_braking;
   h.policy.safe_braking = population.safe_braking;
   // Once moving over, people rarely turn back: only when the follower would have to brake about
-  // twice as hard as they accept at the start (the estimate is plain IDM, which over-rates it).
+  // twice as hard as they accept at the start.
   h.policy.abort_braking = 2.0 * population.safe_braking;
+  h.policy.gap_coolness = kCoolness;
   h.policy.min_lead_gap = population.min_lead_gap_m.Sample(rng);
   h.policy.min_lag_gap = population.min_lag_gap_m.Sample(rng);
   double duration = population.lane_change_duration_s.Sample(rng);
@@ -800,11 +803,10 @@ Control HumanDriver::Prepare(const World& world, std::size_t self, int lane, dou
       return Keep(world, self, lane, t, FollowAccel(world, self, lane, go, roll), 0.0);
     }
   } else if (acceptable) {
-    // The driver's own gaps are fine; the policy judges the braking the change would cost.
+    // The gap is fine as the driver sees it; the policy applies the same gaps and braking
+    // criteria (and aborts by them) on the neighbours it sees.
     const LateralIntent intent = direction_ < 0 ? LateralIntent::kLeft : LateralIntent::kRight;
     PolicyParams handed = p;
-    handed.safe_braking = kPolicyBrakingTest;
-    handed.abort_braking = kPolicyBrakingTest;
     // In slow traffic the path radius v^2 / a_lat is a few metres: a longer path keeps the
     // heading gentle, as people change lanes over tens of metres even when crawling.
     handed.path.min_duration =
@@ -936,8 +938,8 @@ Control HumanDriver::Hold(const World& world, std::size_t self, double t, const 
     const LateralIntent intent = direction_ < 0 ? LateralIntent::kLeft : LateralIntent::kRight;
     PolicyParams handed = EffectiveParams(1.0);
     handed.idm.v0 = idm.v0;
-    handed.safe_braking = kPolicyBrakingTest;
-    handed.abort_braking = kPolicyBrakingTest;
+    handed.safe_braking = kForcedBraking;
+    handed.abort_braking = kForcedBraking;
     handed.path.min_duration =
         std::max(handed.path.min_duration, kMinPathLength / std::max(v, 1.0));
     change_ = std::make_unique<LaneChangePolicy>(handed, intent, SpeedVariant::kKeep);

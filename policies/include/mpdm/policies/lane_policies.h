@@ -6,10 +6,11 @@
 //                  pure pursuit on the lane centre.
 //   lane change    waits, lane keeping, until the gap in the target lane is safe (the new
 //                  follower would not brake harder than safe_braking, the vehicle itself would
-//                  not either); then follows a curvature-bounded path into the target lane while
-//                  IDM watches the leaders of both lanes; aborts back to the origin lane when the
-//                  target gap closes before the centre has crossed the dividing line; ends as lane
-//                  keeping in the target lane.
+//                  not either, both estimated with IDM or the ACC blend: gap_coolness); then
+//                  follows a curvature-bounded path into the target lane while IDM watches the
+//                  leaders of both lanes; aborts back to the origin lane when the target gap closes
+//                  before the centre has crossed the dividing line; ends as lane keeping in the
+//                  target lane.
 // Each comes in three speed variants: keep v0, accelerate (v0 + speed_delta) and decelerate
 // (v0 - speed_delta).
 
@@ -42,6 +43,11 @@ struct PolicyParams {
   // Following a leader: plain IDM (0) or the ACC model's IDM + CAH blend with this coolness
   // (idm.h AccAcceleration; 0.99 in Kesting et al.). Gap acceptance stays plain IDM (MOBIL's).
   double acc_coolness = 0.0;
+  // The braking a lane change costs, as gap acceptance (safe_braking) and abort (abort_braking)
+  // estimate it: plain IDM (0, MOBIL's) or the ACC blend with this coolness, given the
+  // accelerations of the vehicles involved. The traffic generator's drivers judge with the model
+  // they follow with (0.99); the planner's rollouts keep MOBIL's.
+  double gap_coolness = 0.0;
 };
 
 void Validate(const PolicyParams& p);

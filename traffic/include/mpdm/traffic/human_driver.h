@@ -26,9 +26,13 @@
 //               slower one). A discretionary change is given up when MOBIL stops favouring it or
 //               after max_preparation_s; a mandatory one is not, and its urgency (growing to the
 //               last point the change can start from) shrinks the accepted gaps.
-//   executing   a mpdm::LaneChangePolicy plans and follows the path (at least 30 m long, so that
-//               slow-traffic changes keep a gentle heading) and turns back on an overlap; the
-//               longitudinal command follows the same leaders with the ACC blend.
+//   executing   a mpdm::LaneChangePolicy, given the driver's gaps and safe and abort braking
+//               (judged with the ACC blend, gap_coolness), checks the gap on the neighbours it
+//               sees, plans and follows the path (at least 30 m long, so that slow-traffic changes
+//               keep a gentle heading) and turns back on an overlap or when the new follower would
+//               brake harder than the abort braking; the longitudinal command follows the same
+//               leaders with the ACC blend. Astride the line out of a dead end the change is
+//               forced: only an overlap holds it.
 //
 // Routes: a driver bound for the off-ramp that cannot reach it before the diverge becomes a
 // mainline driver (a missed exit); a mainline driver carried onto the off-ramp becomes an exiting
