@@ -150,21 +150,13 @@ std::optional<int> Adjacent(const Road& road, int lane, double s, LateralIntent 
   return direction == LateralIntent::kLeft ? road.LeftOf(lane, s) : road.RightOf(lane, s);
 }
 
-// The acceleration of a vehicle at speed v behind a leader `gap` ahead, as lane-change decisions
-// estimate it (PolicyParams::gap_coolness).
-double ChangeCost(const IdmParams& p, double v, double gap, double v_lead, double a_lead,
-                  double coolness) {
-  return coolness > 0.0 ? AccAcceleration(p, v, gap, v_lead, a_lead, coolness)
-                        : IdmAcceleration(p, v, gap, v_lead);
-}
-
 // The new follower behind the changing vehicle `self`. Its own parameters are unknown: it is
 // assumed to drive like the nominal IDM.
 double FollowerCost(const World& world, std::size_t self, const Neighbor& follower,
                     const PolicyParams& params) {
   const World::Vehicle& v = world.vehicle(self);
-  return ChangeCost(params.idm, follower.speed, follower.gap, v.pose.v_long, v.state.accel,
-                    params.gap_coolness);
+  return LaneChangeCost(params.idm, follower.speed, follower.gap, v.pose.v_long, v.state.accel,
+                        params.gap_coolness);
 }
 
 // Gap acceptance in `target` at the vehicle's s: no overlap, bumper gaps of at least
@@ -186,9 +178,9 @@ bool GapAcceptable(const World& world, std::size_t self, int target, const IdmPa
     return false;
   }
   if (leader.exists() &&
-      ChangeCost(idm, v.state.speed, leader.gap, leader.speed,
-                 world.vehicle(static_cast<std::size_t>(leader.index)).state.accel,
-                 params.gap_coolness) < -params.safe_braking) {
+      LaneChangeCost(idm, v.state.speed, leader.gap, leader.speed,
+                     world.vehicle(static_cast<std::size_t>(leader.index)).state.accel,
+                     params.gap_coolness) < -params.safe_braking) {
     return false;
   }
   return !follower.exists() || FollowerCost(world, self, follower, params) >= -params.safe_braking;
@@ -360,6 +352,12 @@ std::string LaneChangePolicy::name() const {
 }
 
 // ---------------------------------------------------------------------------------------------
+
+double LaneChangeCost(const IdmParams& p, double v, double gap, double v_lead, double a_lead,
+                      double coolness) {
+  return coolness > 0.0 ? AccAcceleration(p, v, gap, v_lead, a_lead, coolness)
+                        : IdmAcceleration(p, v, gap, v_lead);
+}
 
 std::unique_ptr<Driver> MakePolicy(LateralIntent intent, SpeedVariant variant,
                                    const PolicyParams& params) {

@@ -742,15 +742,23 @@ Control HumanDriver::Prepare(const World& world, std::size_t self, int lane, dou
   }
   const double v = me.state.speed;
   // Gap acceptance judges the braking the change costs with the model the drivers follow with
-  // (IDM + CAH): plain IDM asks -12 m/s^2 of a follower 40 m behind closing at 9 m/s, where
-  // 1 m/s^2 does, and no ramp vehicle would ever merge. The lag may still be in the lane that
-  // feeds the target lane, which the policy does not see.
+  // (IDM + CAH, gap_coolness), as the policy then does on the neighbours it sees: plain IDM asks
+  // -12 m/s^2 of a follower 40 m behind closing at 9 m/s, where 1 m/s^2 does, and no ramp vehicle
+  // would ever merge. The lag may still be in the lane that feeds the target lane, which the policy
+  // does not see. The follower behind this vehicle at `gap`, coming at `speed`, as the policy
+  // judges it.
+  const auto lag_cost = [&](double speed, double gap, double v_self, double a_self) {
+    return LaneChangeCost(p.idm, speed, gap, v_self, a_self, p.gap_coolness);
+  };
   const bool lead_short =
       lead.exists() &&
-      (lead.gap < p.min_lead_gap || FollowNeighbor(world, p.idm, v, lead) < -p.safe_braking);
-  bool lag_short = lag.exists() && (lag.gap < p.min_lag_gap ||
-                                    FollowLeader(p.idm, lag.speed, lag.gap, me.pose.v_long,
-                                                 me.state.accel) < -p.safe_braking);
+      (lead.gap < p.min_lead_gap ||
+       LaneChangeCost(p.idm, v, lead.gap, lead.speed,
+                      world.vehicle(static_cast<std::size_t>(lead.index)).state.accel,
+                      p.gap_coolness) < -p.safe_braking);
+  bool lag_short = lag.exists() &&
+                   (lag.gap < p.min_lag_gap ||
+                    lag_cost(lag.speed, lag.gap, me.pose.v_long, me.state.accel) < -p.safe_braking);
   // Behind the upstream end the traffic about to enter is not on the road yet. With nobody seen
   // in a target lane that starts there, for a change by choice, its next arrival is taken to enter
   // at the end at that lane's speed (its vehicle ahead, else the free-flow speed: this driver's
@@ -764,8 +772,7 @@ Control HumanDriver::Prepare(const World& world, std::size_t self, int lane, dou
     const double lane_speed = lead.exists() ? lead.speed : idm.v0 / params_.desired_speed_factor;
     const double entry_speed = std::max(v, lane_speed);
     lag_short = unseen_gap < p.min_lag_gap ||
-                FollowLeader(p.idm, entry_speed, unseen_gap, me.pose.v_long, me.state.accel) <
-                    -p.safe_braking;
+                lag_cost(entry_speed, unseen_gap, me.pose.v_long, me.state.accel) < -p.safe_braking;
   }
   // Out of a dead end the policy holds the vehicle behind its own-lane leader until the centre
   // is across: behind a slower vehicle queued at the end it would stop astride and block both
@@ -791,10 +798,10 @@ Control HumanDriver::Prepare(const World& world, std::size_t self, int lane, dou
     // Roll into the last stretch before the end to reach a speed the change can start from,
     // if the gap will still be there then: the lag closes in while the vehicle speeds up.
     const double roll_time = (kMinChangeSpeed - v) / kMergeAccel;
-    const bool lasts = !lag.exists() ||
-                       FollowLeader(p.idm, lag.speed,
-                                    lag.gap - (lag.speed - 0.5 * (v + kMinChangeSpeed)) * roll_time,
-                                    kMinChangeSpeed, 0.0) >= -p.safe_braking;
+    const bool lasts =
+        !lag.exists() ||
+        lag_cost(lag.speed, lag.gap - (lag.speed - 0.5 * (v + kMinChangeSpeed)) * roll_time,
+                 kMinChangeSpeed, 0.0) >= -p.safe_braking;
     if (lasts) {
       Need roll = need;
       roll.stop_s = hard_end;
@@ -807,6 +814,9 @@ Control HumanDriver::Prepare(const World& world, std::size_t self, int lane, dou
     // criteria (and aborts by them) on the neighbours it sees.
     const LateralIntent intent = direction_ < 0 ? LateralIntent::kLeft : LateralIntent::kRight;
     PolicyParams handed = p;
+    // Out of a lane that ends there is nothing to turn back to: only an overlap holds the change
+    // (Hold), braking does not (turning back, the vehicle would stop astride at the end).
+    if (need.dead_end) handed.abort_braking = kForcedBraking;
     // In slow traffic the path radius v^2 / a_lat is a few metres: a longer path keeps the
     // heading gentle, as people change lanes over tens of metres even when crawling.
     handed.path.min_duration =

@@ -2,10 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
 #include <random>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -47,6 +49,7 @@ HumanDriverParams TestParams() {
   p.policy.min_lag_gap = 5.0;
   p.policy.safe_braking = 4.0;
   p.policy.abort_braking = 8.0;
+  p.policy.gap_coolness = 0.99;  // as DrawHumanDriverParams gives every driver
   p.lane_change_duration_s = 4.0;
   p.policy.path.min_duration = 4.0;
   p.policy.path.max_lateral_accel = 4.0 * kLaneWidth / 16.0;

@@ -91,6 +91,13 @@ class LaneChangePolicy : public Driver {
 std::unique_ptr<Driver> MakePolicy(LateralIntent intent, SpeedVariant variant,
                                    const PolicyParams& params);
 
+// The acceleration of a vehicle at speed v behind a leader `gap` ahead (speed v_lead, accelerating
+// at a_lead) as lane-change decisions estimate it: IDM for coolness 0, else the ACC blend with
+// that coolness (PolicyParams::gap_coolness). Shared by the policy's gap acceptance and abort and
+// by the traffic generator's drivers, which judge neighbours the policy does not see the same way.
+double LaneChangeCost(const IdmParams& p, double v, double gap, double v_lead, double a_lead,
+                      double coolness);
+
 // The IDM acceleration of vehicle `self` behind the nearest leader in `lane` (virtual leader when
 // none) with desired speed v0; shared by the policies and by MOBIL evaluations.
 double IdmAccelerationInLane(const World& world, std::size_t self, int lane, const IdmParams& p);
