@@ -1,6 +1,7 @@
 #include "mpdm/calibration/highd_calibration.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <iterator>
@@ -41,29 +42,6 @@ void AddFreeSpeeds(const TrafficIndex& index, double free_time_gap_s, double fre
     if (n >= 10) (t.vehicle_class == 3 ? trucks : cars).push_back(sum / static_cast<double>(n));
   }
 }
-
-// Vehicle-km per (class, lane).
-struct LaneKm {
-  std::vector<int> lanes;
-  std::vector<std::array<double, 2>> km;
-  void Add(const Recording& rec) {
-    for (const Track& t : rec.tracks) {
-      const std::size_t cls = t.vehicle_class == 3 ? 1 : 0;
-      for (std::size_t i = 1; i < t.points.size(); ++i) {
-        const int lane = t.points[i].lane_id;
-        if (!rec.road.IsMain(lane)) continue;
-        auto it = std::find(lanes.begin(), lanes.end(), lane);
-        if (it == lanes.end()) {
-          lanes.push_back(lane);
-          km.push_back({0, 0});
-          it = lanes.end() - 1;
-        }
-        km[static_cast<std::size_t>(it - lanes.begin())][cls] +=
-            std::fabs(t.points[i].x - t.points[i - 1].x) / 1000.0;
-      }
-    }
-  }
-};
 
 // A fitted log-normal truncated to its central 90 %: a critical gap beyond its 95 % quantile is
 // a driver who never changes lanes, which the lane-change rates, not the gaps, should produce.
@@ -244,7 +222,6 @@ HighDCalibrationResult CalibrateOnRecordings(std::span<const Recording> fit,
   std::vector<std::vector<double>> wander;
   std::vector<LaneChangeObservation> lane_changes;
   std::vector<double> free_cars, free_trucks;
-  LaneKm lane_km;
   double wander_dt = 0;
   std::size_t vehicles = 0, trucks = 0;
   for (std::size_t r = 0; r < fit.size(); ++r) {
@@ -267,7 +244,6 @@ HighDCalibrationResult CalibrateOnRecordings(std::span<const Recording> fit,
     std::move(lc.begin(), lc.end(), std::back_inserter(lane_changes));
     AccumulateLaneChangeRates(index, crossings, report.rates);
     AddFreeSpeeds(index, options.free_time_gap_s, options.free_distance_m, free_cars, free_trucks);
-    lane_km.Add(rec);
     for (const Track& t : rec.tracks) {
       ++vehicles;
       trucks += t.vehicle_class == 3 ? 1 : 0;
@@ -299,19 +275,21 @@ HighDCalibrationResult CalibrateOnRecordings(std::span<const Recording> fit,
   fs.car_mps = Summarise(free_cars);
   fs.truck_mps = Summarise(free_trucks);
   fs.truck_share = vehicles > 0 ? static_cast<double>(trucks) / static_cast<double>(vehicles) : 0;
-  std::vector<std::size_t> order(lane_km.lanes.size());
+  const LaneChangeRates& rates = report.rates;
+  std::vector<std::size_t> order(rates.lanes.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
   std::sort(order.begin(), order.end(),
-            [&](std::size_t a, std::size_t b) { return lane_km.lanes[a] < lane_km.lanes[b]; });
+            [&](std::size_t a, std::size_t b) { return rates.lanes[a] < rates.lanes[b]; });
   double car_km = 0, truck_km = 0;
-  for (const auto& k : lane_km.km) {
+  for (const auto& k : rates.per_lane_class_km) {
     car_km += k[0];
     truck_km += k[1];
   }
   for (std::size_t i : order) {
-    fs.lanes.push_back(lane_km.lanes[i]);
-    fs.car_lane_share.push_back(car_km > 0 ? lane_km.km[i][0] / car_km : 0);
-    fs.truck_lane_share.push_back(truck_km > 0 ? lane_km.km[i][1] / truck_km : 0);
+    const std::array<double, 2>& km = rates.per_lane_class_km[i];
+    fs.lanes.push_back(rates.lanes[i]);
+    fs.car_lane_share.push_back(car_km > 0 ? km[0] / car_km : 0);
+    fs.truck_lane_share.push_back(truck_km > 0 ? km[1] / truck_km : 0);
   }
 
   Report(progress, "measuring real traffic for the validation", 0, 1);

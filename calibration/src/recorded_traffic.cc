@@ -361,6 +361,7 @@ void AccumulateLaneChangeRates(const TrafficIndex& index, std::span<const LaneCr
     if (it != rates.lanes.end()) return static_cast<std::size_t>(it - rates.lanes.begin());
     rates.lanes.push_back(lane);
     rates.per_lane.emplace_back();
+    rates.per_lane_class_km.push_back({0.0, 0.0});
     return rates.lanes.size() - 1;
   };
   const auto density_slot = [&](double density) {
@@ -391,7 +392,9 @@ void AccumulateLaneChangeRates(const TrafficIndex& index, std::span<const LaneCr
       const TrackPoint& p = t.points[i];
       if (!on_main(p.lane_id)) continue;
       const double dkm = std::fabs(p.x - t.points[i - 1].x) / 1000.0;
-      rates.per_lane[lane_slot(p.lane_id)].vehicle_km += dkm;
+      const std::size_t slot = lane_slot(p.lane_id);
+      rates.per_lane[slot].vehicle_km += dkm;
+      rates.per_lane_class_km[slot][cls] += dkm;
       rates.per_density[density_slot(density(p.frame))].vehicle_km += dkm;
       rates.per_class[cls].vehicle_km += dkm;
     }

@@ -260,8 +260,13 @@ TEST(LaneChangeRatesTest, VehicleKmAndCrossingsPerLaneDensityAndClass) {
       EXPECT_EQ(rates.per_lane[i].lane_changes, 1u);
     }
   }
-  // Three vehicles at 20 m/s and one at 25 m/s for 20 s.
+  // Three vehicles at 20 m/s and one at 25 m/s for 20 s, all cars.
   EXPECT_NEAR(total_km, (3 * 400 + 500) / 1000.0, 1e-9);
+  ASSERT_EQ(rates.per_lane_class_km.size(), rates.lanes.size());
+  for (std::size_t i = 0; i < rates.lanes.size(); ++i) {
+    EXPECT_DOUBLE_EQ(rates.per_lane_class_km[i][0], rates.per_lane[i].vehicle_km);
+    EXPECT_DOUBLE_EQ(rates.per_lane_class_km[i][1], 0.0);
+  }
   EXPECT_EQ(changes, 1u);
   // Four vehicles on 2 x 600 m of lane: 3.33 veh/km/lane, all in the second bin.
   EXPECT_NEAR(rates.per_density[1].vehicle_km, total_km, 1e-9);

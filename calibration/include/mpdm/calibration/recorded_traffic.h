@@ -7,6 +7,7 @@
 //
 // Gaps are bumper to bumper along the road (x), from the tracks' centres and lengths.
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -175,6 +176,8 @@ struct LaneChangeRates {
   std::vector<double> density_edges;            // veh/km/lane over the main lanes at the frame
   std::vector<LaneChangeRateCell> per_density;  // density_edges.size() - 1 bins (outside: end)
   std::vector<LaneChangeRateCell> per_class;    // index 0 cars, 1 trucks
+  // Vehicle-km per lane (as `lanes`) and class (0 cars, 1 trucks): where each class drives.
+  std::vector<std::array<double, 2>> per_lane_class_km;
 };
 
 // Vehicle-km and crossings (counted at their frame) per lane, per density bin and per vehicle
