@@ -9,9 +9,9 @@
 #include <nlohmann/json.hpp>
 
 #include "command.h"
-#include "mpdm/common/error.h"
 #include "mpdm/closed_loop/closed_loop.h"
 #include "mpdm/closed_loop/recorded_closed_loop.h"
+#include "mpdm/common/error.h"
 #include "plan_options.h"
 #include "progress.h"
 

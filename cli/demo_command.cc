@@ -14,11 +14,11 @@
 
 #include "command.h"
 #include "demo_render.h"
+#include "mpdm/closed_loop/closed_loop.h"
+#include "mpdm/closed_loop/recorded_closed_loop.h"
 #include "mpdm/common/error.h"
 #include "mpdm/common/recording.h"
 #include "mpdm/common/units.h"
-#include "mpdm/closed_loop/closed_loop.h"
-#include "mpdm/closed_loop/recorded_closed_loop.h"
 #include "mpdm/forward_sim/collision.h"
 #include "mpdm/forward_sim/recorded_state.h"
 #include "mpdm/traffic/scenario.h"

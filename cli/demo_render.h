@@ -17,9 +17,9 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include "mpdm/closed_loop/closed_loop.h"
 #include "mpdm/common/recording.h"
 #include "mpdm/common/statistics.h"
-#include "mpdm/closed_loop/closed_loop.h"
 #include "mpdm/forward_sim/world.h"
 #include "mpdm/planner/planner.h"
 #include "mpdm/prediction/features.h"

@@ -6,10 +6,10 @@
 #include <limits>
 #include <optional>
 
+#include "mpdm/closed_loop/oracle_predictor.h"
 #include "mpdm/common/error.h"
 #include "mpdm/common/statistics.h"
 #include "mpdm/common/units.h"
-#include "mpdm/closed_loop/oracle_predictor.h"
 #include "mpdm/forward_sim/collision.h"
 #include "mpdm/forward_sim/recorded_state.h"
 

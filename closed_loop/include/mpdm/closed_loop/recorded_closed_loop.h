@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "mpdm/common/recording.h"
 #include "mpdm/closed_loop/closed_loop.h"
+#include "mpdm/common/recording.h"
 #include "mpdm/policies/idm.h"
 
 namespace mpdm {
