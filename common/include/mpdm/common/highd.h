@@ -101,6 +101,16 @@ std::string HighDTracksMetaPath(const std::string& tracks_path);
 // frame). Throws FileError naming the file that cannot be read or is inconsistent.
 HighDTable ReadHighD(const std::string& tracks_path);
 
+// One file frame of a track: position, velocity and acceleration (any axes).
+struct KnotState {
+  double x = 0, y = 0, vx = 0, vy = 0, ax = 0, ay = 0;
+};
+// The state a fraction u of the way from file frame a to file frame b, h seconds later: position
+// and velocity on the cubic Hermite curve through both positions with their velocities as
+// tangents, acceleration linear (u outside [0, 1] extrapolates). highD's tracks are resampled to
+// 10 Hz with it, and generated highD-like traffic is observed with it (recording.h).
+KnotState HermiteBetween(const KnotState& a, const KnotState& b, double u, double h);
+
 // The recordings of a table: one per driving direction that has vehicles (direction 1 first),
 // in the road frame and at the 10 Hz described above. Recording::location is "highd-L" (L the
 // locationId), Recording::rows counts the file rows of that direction. Throws InputError for a
