@@ -53,7 +53,7 @@ viz::Figure ValidationCdfFigure(std::span<const SampleSide> sides, const std::st
     }
     if (!present) continue;
     viz::Axes axes;
-    axes.x_label = *stat.unit != '\0' ? stat.unit : "lane (1 = next to the median)";
+    axes.x_label = *stat.unit != '\0' ? stat.unit : stat.name;  // the lane has no unit
     axes.y_label = "share at or below";
     axes.title = std::string(stat.short_name) + ": KS D";
     for (std::size_t i = 0; i < sides.size(); ++i) {

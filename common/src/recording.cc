@@ -91,7 +91,7 @@ std::vector<TrackPoint> ObserveAsHighD(std::span<const double> x, std::span<cons
 }
 
 // Centre positions and their derivatives for one contiguous run of rows: smoothed, or observed
-// as highD records (`as_highd`).
+// as highD records (`as_highd`; a run too short to hold three observed frames is smoothed).
 Track BuildTrack(const NgsimTable& table, std::span<const std::size_t> rows, int segment,
                  const RecordingOptions& options, bool as_highd) {
   const NgsimRow& first = table.rows[rows.front()];

@@ -261,13 +261,13 @@ TEST(GeneratorTest, ExitingVehiclesReachTheOffRampThroughTheAuxiliaryLane) {
   EXPECT_GT(g.recorded.exited_offramp, 0);
   EXPECT_LT(g.recorded.missed_exits, g.recorded.exited_offramp);
   std::map<std::int64_t, std::vector<int>> lanes;
+  std::map<std::int64_t, std::int64_t> final_frame;
   std::int64_t last_frame = 0;
   for (const NgsimRow& r : g.table.rows) {
     lanes[r.vehicle_id].push_back(r.lane_id);
+    final_frame[r.vehicle_id] = std::max(final_frame[r.vehicle_id], r.frame_id);
     last_frame = std::max(last_frame, r.frame_id);
   }
-  std::map<std::int64_t, std::int64_t> final_frame;
-  for (const NgsimRow& r : g.table.rows) final_frame[r.vehicle_id] = r.frame_id;
   // Every vehicle gone before the end of the run left the road where it was last seen: those
   // last seen on the off-ramp left by it, even when the last step took them past its end.
   long left_by_offramp = 0, left = 0;

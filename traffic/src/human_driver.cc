@@ -63,8 +63,9 @@ constexpr double kMaxForcing = 0.5;
 constexpr double kForcingTime = 20.0;
 // Share of safe_braking a discretionary change may cost the new follower (urgency raises it).
 constexpr double kAcceptedBrakingShare = 0.25;
-// Astride the line out of a lane that ends, the change is forced: only an overlap stops it (the
-// braking thresholds handed to the LaneChangePolicy then).
+// Out of a lane that ends a change is forced: only an overlap stops it. Handed to the
+// LaneChangePolicy as its braking thresholds astride the line (safe and abort), and as the abort
+// threshold of any change out of a dead end.
 constexpr double kForcedBraking = 1000.0;  // m/s^2
 // Shortest lane-change path (m), whatever the speed.
 constexpr double kMinPathLength = 30.0;
@@ -745,8 +746,7 @@ Control HumanDriver::Prepare(const World& world, std::size_t self, int lane, dou
   // (IDM + CAH, gap_coolness), as the policy then does on the neighbours it sees: plain IDM asks
   // -12 m/s^2 of a follower 40 m behind closing at 9 m/s, where 1 m/s^2 does, and no ramp vehicle
   // would ever merge. The lag may still be in the lane that feeds the target lane, which the policy
-  // does not see. The follower behind this vehicle at `gap`, coming at `speed`, as the policy
-  // judges it.
+  // does not see. lag_cost: the braking of a follower `gap` behind this vehicle, coming at `speed`.
   const auto lag_cost = [&](double speed, double gap, double v_self, double a_self) {
     return LaneChangeCost(p.idm, speed, gap, v_self, a_self, p.gap_coolness);
   };
