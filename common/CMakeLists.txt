@@ -13,6 +13,7 @@ mpdm_add_library(common
     src/lane_estimation.cc
     src/recording.cc
     src/highd.cc
+    src/highd_writer.cc
     src/text_input.cc
     src/data_files.cc
     src/statistics.cc

@@ -8,6 +8,7 @@ mpdm_add_library(traffic
     src/human_driver.cc
     src/traffic_simulation.cc
     src/generator.cc
+    src/highd_recording.cc
   DEPS mpdm::policies mpdm::common nlohmann_json::nlohmann_json)
 # The calibrated populations of the source tree (ScenarioSpec::population names one), for the
 # tools and tests built here (not part of the installed interface: an installed consumer passes
@@ -20,6 +21,7 @@ mpdm_add_test(traffic_population_test
   DEPS mpdm::traffic)
 mpdm_add_test(traffic_generator_test
   SOURCES src/scenario_test.cc src/human_driver_test.cc src/generator_test.cc
+    src/highd_recording_test.cc
   DEPS mpdm::traffic)
 
 mpdm_add_benchmark(generator_benchmark SOURCES src/generator_benchmark.cc DEPS mpdm::traffic)

@@ -273,18 +273,28 @@ void AppendSegment(std::span<const HighDTrackRow> rows, double frame_rate, const
     const HighDTrackRow& a = rows[i];
     const HighDTrackRow& b = rows[std::min(i + 1, rows.size() - 1)];
     const double u = &a == &b ? 0.0 : std::clamp((t - time_of(a.frame)) / h, 0.0, 1.0);
-    // Bounding-box centres, in image axes until the state is interpolated.
-    const KnotState s =
-        HermiteBetween({a.x + 0.5 * a.width, a.y + 0.5 * a.height, a.vx, a.vy, a.ax, a.ay},
-                       {b.x + 0.5 * b.width, b.y + 0.5 * b.height, b.vx, b.vy, b.ax, b.ay}, u, h);
+    // Cubic Hermite basis and its derivative (per unit u).
+    const double u2 = u * u, u3 = u2 * u;
+    const double h00 = 2 * u3 - 3 * u2 + 1, h10 = u3 - 2 * u2 + u;
+    const double h01 = -2 * u3 + 3 * u2, h11 = u3 - u2;
+    const double d00 = 6 * u2 - 6 * u, d10 = 3 * u2 - 4 * u + 1;
+    const double d01 = -6 * u2 + 6 * u, d11 = 3 * u2 - 2 * u;
+    const auto pos = [&](double pa, double va, double pb, double vb) {
+      return h00 * pa + h10 * h * va + h01 * pb + h11 * h * vb;
+    };
+    const auto vel = [&](double pa, double va, double pb, double vb) {
+      return (d00 * pa + d10 * h * va + d01 * pb + d11 * h * vb) / h;
+    };
+    const double xa = a.x + 0.5 * a.width, xb = b.x + 0.5 * b.width;
+    const double ya = a.y + 0.5 * a.height, yb = b.y + 0.5 * b.height;
     TrackPoint p;
     p.frame = static_cast<std::int32_t>(k);
-    p.x = f.S(s.x);
-    p.y = f.D(s.y);
-    p.vx = f.Vs(s.vx);
-    p.vy = f.Vd(s.vy);
-    p.ax = f.Vs(s.ax);
-    p.ay = f.Vd(s.ay);
+    p.x = f.S(pos(xa, a.vx, xb, b.vx));
+    p.y = f.D(pos(ya, a.vy, yb, b.vy));
+    p.vx = f.Vs(vel(xa, a.vx, xb, b.vx));
+    p.vy = f.Vd(vel(ya, a.vy, yb, b.vy));
+    p.ax = f.Vs(a.ax + u * (b.ax - a.ax));
+    p.ay = f.Vd(a.ay + u * (b.ay - a.ay));
     if (std::hypot(p.vx, p.vy) > 0.5) heading = std::atan2(p.vy, p.vx);
     p.heading = heading;
     p.lane_id = road.LaneAt(p.x, p.y).value_or(0);
@@ -294,29 +304,6 @@ void AppendSegment(std::span<const HighDTrackRow> rows, double frame_rate, const
 }
 
 }  // namespace
-
-KnotState HermiteBetween(const KnotState& a, const KnotState& b, double u, double h) {
-  // Cubic Hermite basis and its derivative (per unit u).
-  const double u2 = u * u, u3 = u2 * u;
-  const double h00 = 2 * u3 - 3 * u2 + 1, h10 = u3 - 2 * u2 + u;
-  const double h01 = -2 * u3 + 3 * u2, h11 = u3 - u2;
-  const double d00 = 6 * u2 - 6 * u, d10 = 3 * u2 - 4 * u + 1;
-  const double d01 = -6 * u2 + 6 * u, d11 = 3 * u2 - 2 * u;
-  const auto pos = [&](double pa, double va, double pb, double vb) {
-    return h00 * pa + h10 * h * va + h01 * pb + h11 * h * vb;
-  };
-  const auto vel = [&](double pa, double va, double pb, double vb) {
-    return (d00 * pa + d10 * h * va + d01 * pb + d11 * h * vb) / h;
-  };
-  KnotState s;
-  s.x = pos(a.x, a.vx, b.x, b.vx);
-  s.y = pos(a.y, a.vy, b.y, b.vy);
-  s.vx = vel(a.x, a.vx, b.x, b.vx);
-  s.vy = vel(a.y, a.vy, b.y, b.vy);
-  s.ax = a.ax + u * (b.ax - a.ax);
-  s.ay = a.ay + u * (b.ay - a.ay);
-  return s;
-}
 
 HighDRecordingMeta ParseHighDRecordingMeta(std::string_view text, std::string_view source) {
   CsvReader csv(text, source);
@@ -501,7 +488,9 @@ std::vector<Recording> BuildHighDRecordings(const HighDTable& table) {
     rec.driving_direction = direction;
     rec.source_frame_rate = table.meta.frame_rate;
     rec.source = table.source;
-    rec.location = "highd-" + std::to_string(table.meta.location_id);
+    rec.location = table.meta.location_id == kGeneratedHighDLocationId ? "highd-sim"
+                   : table.meta.location_id < 0                        ? "highd"
+                                                : "highd-" + std::to_string(table.meta.location_id);
     if (!markings.empty()) {
       frame.median_y = direction == 2 ? markings.front() : markings.back();
       rec.road = DirectionRoad(rec.location, frame, markings);

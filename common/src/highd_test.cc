@@ -9,6 +9,7 @@
 #include <functional>
 #include <sstream>
 #include <string>
+#include <tuple>
 
 #include <gtest/gtest.h>
 
@@ -378,6 +379,113 @@ TEST(HighDTest, HeaderDetection) {
   EXPECT_FALSE(IsHighDTracksHeader("Vehicle_ID,Frame_ID,Total_Frames,Global_Time,Local_X"));
   EXPECT_FALSE(IsHighDTracksHeader("1 13 437 1118846979700 16.467 35.381"));
   EXPECT_FALSE(IsHighDTracksHeader(""));
+}
+
+// A table whose every number is on the release's 0.01 grid, as a release file reads.
+HighDTable GridTable() {
+  HighDTable t;
+  t.meta.id = 3;
+  t.meta.frame_rate = 5.0;
+  t.meta.location_id = kGeneratedHighDLocationId;
+  t.meta.speed_limit = -1.0;
+  t.meta.duration = 0.6;
+  t.meta.num_vehicles = 2;
+  t.meta.num_cars = 1;
+  t.meta.num_trucks = 1;
+  t.meta.lower_lane_markings = {14.0, 17.83, 21.66};
+  for (int id : {4, 9}) {
+    HighDTrackMeta m;
+    m.id = id;
+    m.width = id == 4 ? 4.61 : 16.07;
+    m.height = id == 4 ? 1.93 : 2.55;
+    m.initial_frame = id;
+    m.final_frame = id + 2;
+    m.num_frames = 3;
+    m.truck = id == 9;
+    m.driving_direction = 2;
+    t.tracks_meta.push_back(m);
+    for (int f = m.initial_frame; f <= m.final_frame; ++f) {
+      HighDTrackRow r;
+      r.frame = f;
+      r.id = id;
+      r.x = (1234 + 611 * f) / 100.0;
+      r.y = (1503 - 7 * f + id) / 100.0;
+      r.width = m.width;
+      r.height = m.height;
+      r.vx = (3055 + f) / 100.0;
+      r.vy = -(f % 3) / 100.0;
+      r.ax = (f - 3) / 100.0;
+      r.ay = -0.0;
+      r.lane_id = 5;
+      t.rows.push_back(r);
+    }
+  }
+  return t;
+}
+
+TEST(HighDWriterTest, WhatIsOnTheReleaseGridReadsBackBitForBit) {
+  const HighDFiles files;
+  const std::string path = (files.dir() / "03_tracks.csv").string();
+  const HighDTable t = GridTable();
+  WriteHighD(t, path);
+  const HighDTable back = ReadHighD(path);
+  EXPECT_EQ(back.meta.id, 3);
+  EXPECT_EQ(back.meta.frame_rate, 5.0);
+  EXPECT_EQ(back.meta.location_id, kGeneratedHighDLocationId);
+  EXPECT_EQ(back.meta.speed_limit, -1.0);
+  EXPECT_EQ(back.meta.duration, 0.6);
+  EXPECT_EQ(back.meta.num_trucks, 1);
+  EXPECT_TRUE(back.meta.upper_lane_markings.empty());
+  EXPECT_EQ(back.meta.lower_lane_markings, t.meta.lower_lane_markings);
+  ASSERT_EQ(back.tracks_meta.size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const HighDTrackMeta &a = t.tracks_meta[i], &b = back.tracks_meta[i];
+    EXPECT_EQ(std::tie(a.id, a.width, a.height, a.initial_frame, a.final_frame, a.num_frames,
+                       a.truck, a.driving_direction),
+              std::tie(b.id, b.width, b.height, b.initial_frame, b.final_frame, b.num_frames,
+                       b.truck, b.driving_direction));
+  }
+  ASSERT_EQ(back.rows.size(), t.rows.size());
+  for (std::size_t i = 0; i < t.rows.size(); ++i) {
+    const HighDTrackRow &a = t.rows[i], &b = back.rows[i];
+    EXPECT_EQ(
+        std::tie(a.frame, a.id, a.x, a.y, a.width, a.height, a.vx, a.vy, a.ax, a.ay, a.lane_id),
+        std::tie(b.frame, b.id, b.x, b.y, b.width, b.height, b.vx, b.vy, b.ax, b.ay, b.lane_id))
+        << "row " << i;
+  }
+  // The generated recording is named as such, and drives in lane 1 of its one direction.
+  const std::vector<Recording> recs = BuildHighDRecordings(back);
+  ASSERT_EQ(recs.size(), 1u);
+  EXPECT_EQ(recs[0].location, "highd-sim");
+  EXPECT_EQ(recs[0].road.lanes().size(), 2u);
+}
+
+TEST(HighDWriterTest, OffGridValuesAreRoundedAndAnUnknownLocationStaysUnknown) {
+  const HighDFiles files;
+  const std::string path = (files.dir() / "04_tracks.csv").string();
+  HighDTable t = GridTable();
+  t.meta.location_id = -1;
+  t.rows[0].x = 26.674999;
+  t.rows[0].vy = 0.0051;
+  WriteHighD(t, path);
+  const HighDTable back = ReadHighD(path);
+  EXPECT_EQ(back.meta.location_id, -1);
+  EXPECT_EQ(back.rows[0].x, 26.67);
+  EXPECT_EQ(back.rows[0].vy, 0.01);
+  EXPECT_EQ(BuildHighDRecordings(back)[0].location, "highd");
+}
+
+TEST(HighDWriterTest, RefusesNamesItCouldNotReadBackAndUnwritablePlaces) {
+  const HighDFiles files;
+  const HighDTable t = GridTable();
+  EXPECT_THROW(WriteHighD(t, (files.dir() / "03_tracks.csv.gz").string()), InputError);
+  EXPECT_THROW(WriteHighD(t, (files.dir() / "tracks.txt").string()), InputError);
+  try {
+    WriteHighD(t, (files.dir() / "no" / "dir" / "03_tracks.csv").string());
+    FAIL() << "wrote into a missing directory";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("03_recordingMeta.csv"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

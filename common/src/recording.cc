@@ -37,63 +37,9 @@ std::string GuessLocation(const std::string& source) {
   return "unknown";
 }
 
-// Generated highD-like traffic (location "highd-sim") is observed as the shared highD copy was
-// recorded: at 5 Hz (the recording's odd frames, highD's file frames on the 10 Hz grid), with
-// velocities from the unsmoothed positions around those frames and accelerations as finite
-// differences of those velocities, resampled to 10 Hz exactly as highD's reader does (Hermite,
-// highd.h). Smoothed at 10 Hz instead, a model trained on it read the real files' interpolation
-// as motion (docs/results.md).
-constexpr char kObservedAsHighD[] = "highd-sim";
-constexpr int kHighDFrameStep = 2;  // 10 Hz frames per highD file frame (5 Hz)
-
-// Positions x, y (m) at consecutive 10 Hz frames, the first at frame `first_frame`, observed at
-// highD's rate; one point per input frame (frames outside the first and last observed one are
-// extrapolated from the nearest interval). Empty when fewer than three frames are observed.
-std::vector<TrackPoint> ObserveAsHighD(std::span<const double> x, std::span<const double> y,
-                                       std::int64_t first_frame) {
-  const std::size_t n = x.size();
-  std::vector<std::size_t> knots;  // observed frames with a neighbour on either side
-  for (std::size_t i = 1; i + 1 < n; ++i) {
-    if ((first_frame + static_cast<std::int64_t>(i) - 1) % kHighDFrameStep == 0) knots.push_back(i);
-  }
-  if (knots.size() < 3) return {};
-  const double h = kHighDFrameStep * kFrameSeconds;
-  std::vector<KnotState> k(knots.size());
-  for (std::size_t j = 0; j < knots.size(); ++j) {
-    const std::size_t i = knots[j];
-    k[j].x = x[i];
-    k[j].y = y[i];
-    k[j].vx = (x[i + 1] - x[i - 1]) / (2.0 * kFrameSeconds);
-    k[j].vy = (y[i + 1] - y[i - 1]) / (2.0 * kFrameSeconds);
-  }
-  for (std::size_t j = 0; j < k.size(); ++j) {
-    const std::size_t a = j == 0 ? 0 : j - 1, b = std::min(j + 1, k.size() - 1);
-    const double dt = static_cast<double>(b - a) * h;
-    k[j].ax = (k[b].vx - k[a].vx) / dt;
-    k[j].ay = (k[b].vy - k[a].vy) / dt;
-  }
-  std::vector<TrackPoint> points(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::size_t j =
-        std::min(i < knots.front() ? 0 : (i - knots.front()) / kHighDFrameStep, knots.size() - 2);
-    const double u = (static_cast<double>(i) - static_cast<double>(knots[j])) / kHighDFrameStep;
-    const KnotState s = HermiteBetween(k[j], k[j + 1], u, h);
-    TrackPoint& p = points[i];
-    p.frame = static_cast<std::int32_t>(first_frame + static_cast<std::int64_t>(i));
-    p.x = s.x;
-    p.y = s.y;
-    p.vx = s.vx;
-    p.vy = s.vy;
-    p.ax = s.ax;
-    p.ay = s.ay;
-  }
-  return points;
-}
-
-// Centre positions and their derivatives for one contiguous run of rows: smoothed, or observed
-// as highD records (`as_highd`; a run too short to hold three observed frames is smoothed).
+// Smoothed centre positions and their derivatives for one contiguous run of rows.
 Track BuildTrack(const NgsimTable& table, std::span<const std::size_t> rows, int segment,
-                 const RecordingOptions& options, bool as_highd) {
+                 const RecordingOptions& options) {
   const NgsimRow& first = table.rows[rows.front()];
   Track track;
   track.vehicle_id = first.vehicle_id;
@@ -111,24 +57,19 @@ Track BuildTrack(const NgsimTable& table, std::span<const std::size_t> rows, int
     x[i] = r.local_y * kFeetToMeters - 0.5 * track.length;  // front centre -> centre
     y[i] = -r.local_x * kFeetToMeters;
   }
-  if (as_highd) track.points = ObserveAsHighD(x, y, table.rows[rows.front()].frame_id);
-  if (track.points.empty()) {
-    const SmoothedSignal sx = SmoothSavitzkyGolay(x, kFrameSeconds, options.smoothing_half_window);
-    const SmoothedSignal sy = SmoothSavitzkyGolay(y, kFrameSeconds, options.smoothing_half_window);
-    track.points.resize(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      TrackPoint& p = track.points[i];
-      p.frame = static_cast<std::int32_t>(table.rows[rows[i]].frame_id);
-      p.x = sx.value[i];
-      p.y = sy.value[i];
-      p.vx = sx.rate[i];
-      p.vy = sy.rate[i];
-      p.ax = sx.rate2[i];
-      p.ay = sy.rate2[i];
-    }
-  }
+  const SmoothedSignal sx = SmoothSavitzkyGolay(x, kFrameSeconds, options.smoothing_half_window);
+  const SmoothedSignal sy = SmoothSavitzkyGolay(y, kFrameSeconds, options.smoothing_half_window);
+  track.points.resize(n);
   double heading = 0.0;
-  for (TrackPoint& p : track.points) {
+  for (std::size_t i = 0; i < n; ++i) {
+    TrackPoint& p = track.points[i];
+    p.frame = static_cast<std::int32_t>(table.rows[rows[i]].frame_id);
+    p.x = sx.value[i];
+    p.y = sy.value[i];
+    p.vx = sx.rate[i];
+    p.vy = sy.rate[i];
+    p.ax = sx.rate2[i];
+    p.ay = sy.rate2[i];
     // Below walking pace the direction of a differentiated noisy position is meaningless.
     if (std::hypot(p.vx, p.vy) > 0.5) heading = std::atan2(p.vy, p.vx);
     p.heading = heading;
@@ -157,8 +98,8 @@ Recording BuildOne(const NgsimTable& table, std::vector<std::size_t> rows,
                      table.rows[rows[i]].vehicle_id != table.rows[rows[i - 1]].vehicle_id ||
                      table.rows[rows[i]].frame_id != table.rows[rows[i - 1]].frame_id + 1;
     if (!cut) continue;
-    rec.tracks.push_back(BuildTrack(table, std::span(rows).subspan(begin, i - begin), segment,
-                                    options, location == kObservedAsHighD));
+    rec.tracks.push_back(
+        BuildTrack(table, std::span(rows).subspan(begin, i - begin), segment, options));
     const bool same_vehicle =
         i < rows.size() && table.rows[rows[i]].vehicle_id == table.rows[rows[i - 1]].vehicle_id;
     segment = same_vehicle ? segment + 1 : 0;

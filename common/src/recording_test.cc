@@ -1,8 +1,6 @@
 #include "mpdm/common/recording.h"
 
-#include <algorithm>
 #include <cmath>
-#include <string>
 
 #include <gtest/gtest.h>
 
@@ -88,39 +86,6 @@ TEST(RecordingTest, ConvertsToSiCentresAndSmoothedVelocity) {
   EXPECT_EQ(rec.last_frame, 300);
   EXPECT_EQ(rec.FrameCount(), 300u);
   EXPECT_NEAR(rec.duration_s(), 29.9, 1e-9);
-}
-
-TEST(RecordingTest, GeneratedHighDLikeTracksAreObservedAsHighDRecordsThem) {
-  // A vehicle jittering sideways by +-0.5 ft from frame to frame (up on odd frames, highD's file
-  // frames on the 10 Hz grid) and one moving sideways at a constant 1 ft/s. Observed at 5 Hz the
-  // jitter is never seen: every frame sits at the observed +0.5 ft (with zero lateral speed);
-  // the constant drift is reproduced exactly between the observations. Smoothed at 10 Hz, as
-  // any other NGSIM-format table is, the jitter averages out to the centre instead.
-  const auto zigzag = [](int f) { return 18.0 + (f % 2 == 1 ? 0.5 : -0.5); };
-  const auto drift = [](int f) { return 30.0 - 0.1 * (f - 10); };
-  const auto track_of = [&](const std::string& location, int id) {
-    TableBuilder b("generated.csv", location);
-    b.Background().Vehicle(7, 10, 109, 100.0, 40.0, zigzag).Vehicle(8, 10, 109, 300.0, 40.0, drift);
-    const std::vector<Recording> recs = BuildRecordings(b.table());
-    const auto it = std::find_if(recs[0].tracks.begin(), recs[0].tracks.end(),
-                                 [id](const Track& t) { return t.vehicle_id == id; });
-    return *it;
-  };
-  const Track observed = track_of("highd-sim", 7);
-  ASSERT_EQ(observed.points.size(), 100u);
-  for (const TrackPoint& p : observed.points) {
-    EXPECT_NEAR(p.y, -18.5 * kFeetToMeters, 1e-9) << "frame " << p.frame;
-    EXPECT_NEAR(p.vy, 0.0, 1e-9) << "frame " << p.frame;
-    EXPECT_NEAR(p.vx, 40.0 * kFeetToMeters, 1e-9) << "frame " << p.frame;
-  }
-  const Track drifting = track_of("highd-sim", 8);
-  for (const TrackPoint& p : drifting.points) {
-    EXPECT_NEAR(p.y, -drift(p.frame) * kFeetToMeters, 1e-9) << "frame " << p.frame;
-    EXPECT_NEAR(p.vy, 1.0 * kFeetToMeters, 1e-9) << "frame " << p.frame;
-    EXPECT_NEAR(p.ay, 0.0, 1e-9) << "frame " << p.frame;
-  }
-  const Track smoothed = track_of("test-site", 7);
-  EXPECT_NEAR(smoothed.At(50)->y, -18.0 * kFeetToMeters, 0.05);
 }
 
 TEST(RecordingTest, SplitsATrackWhereFramesJump) {

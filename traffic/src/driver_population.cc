@@ -171,6 +171,10 @@ nlohmann::json ToJson(const DriverPopulation& p) {
           {"wander_period_s", p.wander_period_s},
           {"noise_longitudinal_m", p.noise_longitudinal_m},
           {"noise_lateral_m", p.noise_lateral_m},
+          {"velocity_error_longitudinal_mps", p.velocity_error_longitudinal_mps},
+          {"velocity_error_lateral_mps", p.velocity_error_lateral_mps},
+          {"velocity_error_longitudinal_correlation", p.velocity_error_longitudinal_correlation},
+          {"velocity_error_lateral_correlation", p.velocity_error_lateral_correlation},
           {"provenance", p.provenance}};
 }
 
@@ -216,6 +220,19 @@ DriverPopulation PopulationFromJson(const nlohmann::json& j) {
   p.wander_period_s = Number(j, "wander_period_s");
   p.noise_longitudinal_m = Number(j, "noise_longitudinal_m");
   p.noise_lateral_m = Number(j, "noise_lateral_m");
+  const auto optional_in = [&j](const char* key, double& value, double hi, const char* range) {
+    if (j.contains(key)) value = Number(j, key);
+    if (!(value >= 0 && value <= hi)) {
+      throw InputError(std::string("population: key '") + key + "' must be in " + range);
+    }
+  };
+  optional_in("velocity_error_longitudinal_mps", p.velocity_error_longitudinal_mps, 1,
+              "[0, 1] m/s");
+  optional_in("velocity_error_lateral_mps", p.velocity_error_lateral_mps, 1, "[0, 1] m/s");
+  optional_in("velocity_error_longitudinal_correlation", p.velocity_error_longitudinal_correlation,
+              0.99, "[0, 0.99]");
+  optional_in("velocity_error_lateral_correlation", p.velocity_error_lateral_correlation, 0.99,
+              "[0, 0.99]");
   const nlohmann::json& provenance = Field(j, "provenance", "");
   if (!provenance.is_string()) throw InputError("population: key 'provenance' must be a string");
   p.provenance = provenance.get<std::string>();

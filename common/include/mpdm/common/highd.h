@@ -36,11 +36,15 @@
 
 namespace mpdm {
 
+// The locationId of highD-format recordings of generated traffic (traffic/highd_recording.h); the
+// release's sites are 1-6. Its recordings are located "highd-sim", those of the release "highd-L".
+inline constexpr int kGeneratedHighDLocationId = 0;
+
 // NN_recordingMeta.csv (one data row).
 struct HighDRecordingMeta {
   int id = 0;
-  double frame_rate = 25.0;  // Hz
-  int location_id = 0;
+  double frame_rate = 25.0;   // Hz
+  int location_id = -1;       // -1: the file has none; kGeneratedHighDLocationId: generated traffic
   double speed_limit = -1.0;  // m/s, -1: none
   double duration = 0.0;      // s
   int num_vehicles = 0, num_cars = 0, num_trucks = 0;
@@ -101,20 +105,20 @@ std::string HighDTracksMetaPath(const std::string& tracks_path);
 // frame). Throws FileError naming the file that cannot be read or is inconsistent.
 HighDTable ReadHighD(const std::string& tracks_path);
 
-// One file frame of a track: position, velocity and acceleration (any axes).
-struct KnotState {
-  double x = 0, y = 0, vx = 0, vy = 0, ax = 0, ay = 0;
-};
-// The state a fraction u of the way from file frame a to file frame b, h seconds later: position
-// and velocity on the cubic Hermite curve through both positions with their velocities as
-// tangents, acceleration linear (u outside [0, 1] extrapolates). highD's tracks are resampled to
-// 10 Hz with it, and generated highD-like traffic is observed with it (recording.h).
-KnotState HermiteBetween(const KnotState& a, const KnotState& b, double u, double h);
+// Writes `table` as a release recording: the tracks file at `tracks_path` (plain CSV, which must
+// be named NN_tracks.csv) and the two meta files beside it, every number with the release's two
+// decimals (the neighbour and headway columns, derived data, are not written). What is on that
+// 0.01 grid reads back bit for bit: ReadHighD(tracks_path) gives `table` again (rows and meta as
+// documented above; a location_id of -1 leaves the column out). Other values are written rounded.
+// Throws InputError for another name, std::invalid_argument for a frame rate outside 1-1000 Hz,
+// FileError naming a file that cannot be written.
+void WriteHighD(const HighDTable& table, const std::string& tracks_path);
 
 // The recordings of a table: one per driving direction that has vehicles (direction 1 first),
 // in the road frame and at the 10 Hz described above. Recording::location is "highd-L" (L the
-// locationId), Recording::rows counts the file rows of that direction. Throws InputError for a
-// table without rows or a direction with vehicles but no lane markings.
+// locationId; "highd" without one, "highd-sim" for kGeneratedHighDLocationId), Recording::rows
+// counts the file rows of that direction. Throws InputError for a table without rows or a
+// direction with vehicles but no lane markings.
 std::vector<Recording> BuildHighDRecordings(const HighDTable& table);
 
 }  // namespace mpdm

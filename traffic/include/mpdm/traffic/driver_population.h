@@ -64,6 +64,14 @@ struct DriverPopulation {
   double wander_period_s = 12.0;
   double noise_longitudinal_m = 0.15;
   double noise_lateral_m = 0.06;
+  // The error of the velocities a highD-like recording holds (highd_recording.h): per axis a
+  // first-order autoregression at the file's 5 Hz with this sd (m/s) and lag-1 correlation, the
+  // tracking error of highD's own processing. Optional in the JSON file (default 0: velocities
+  // exact); not used in NGSIM-format tables, whose velocities are differentiated positions.
+  double velocity_error_longitudinal_mps = 0.0;
+  double velocity_error_lateral_mps = 0.0;
+  double velocity_error_longitudinal_correlation = 0.0;
+  double velocity_error_lateral_correlation = 0.0;
   // Which data and fit produced these numbers ("literature defaults" for DefaultPopulation).
   std::string provenance = "literature defaults";
 };
