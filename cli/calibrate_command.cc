@@ -18,8 +18,10 @@
 #include "mpdm/calibration/report.h"
 #include "mpdm/calibration/validation.h"
 #include "mpdm/common/error.h"
+#include "mpdm/common/highd.h"
 #include "mpdm/traffic/driver_population.h"
 #include "mpdm/traffic/generator.h"
+#include "mpdm/traffic/highd_recording.h"
 #include "mpdm/traffic/scenario.h"
 #include "progress.h"
 
@@ -170,6 +172,12 @@ nlohmann::json HighDJson(const HighDCalibrationResult& r, const ValidationResult
             {"dt", c.wander.dt},
             {"sigma_e", c.wander.sigma_e},
             {"stationary_sd_m", c.wander.StationarySd()}}},
+          {"velocity_error",
+           {{"residuals", c.velocity_error.residuals},
+            {"sd_longitudinal_mps", c.velocity_error.sd_longitudinal},
+            {"correlation_longitudinal", c.velocity_error.correlation_longitudinal},
+            {"sd_lateral_mps", c.velocity_error.sd_lateral},
+            {"correlation_lateral", c.velocity_error.correlation_lateral}}},
           {"lane_change_duration_s", SummaryJson(c.lane_changes.duration_s)},
           {"validation",
            {{"generated", v.generated_description},
@@ -233,6 +241,10 @@ void PrintHighDReport(const HighDCalibrationResult& r) {
       "(%zu stretches)\n",
       c.wander.phi, c.wander.dt, c.wander.sigma_e, c.wander.StationarySd(),
       c.wander.CorrelationTimeS(), c.wander.series);
+  std::printf(
+      "highD velocity error sd %.4f / %.4f m/s, correlation %.2f / %.2f (along / lateral)\n",
+      c.velocity_error.sd_longitudinal, c.velocity_error.sd_lateral,
+      c.velocity_error.correlation_longitudinal, c.velocity_error.correlation_lateral);
 }
 
 int RunCalibrate(const ParsedArgs& args) {
@@ -280,7 +292,8 @@ int RunCalibrate(const ParsedArgs& args) {
     const auto samples_of = [&](const DriverPopulation& population, const std::string& label) {
       g.population = population;
       const GeneratedTraffic traffic = GenerateTraffic(highd_scenario, g);
-      const std::vector<Recording> recordings = BuildRecordings(traffic.table);
+      const std::vector<Recording> recordings =
+          BuildHighDRecordings(RecordAsHighD(traffic, highd_scenario, population, g.seed));
       TrafficSamples t = TrafficSamplesFromRecordings(recordings);
       char description[200];
       std::snprintf(description, sizeof(description),

@@ -10,9 +10,11 @@
 #include <nlohmann/json.hpp>
 
 #include "command.h"
+#include "mpdm/common/highd.h"
 #include "mpdm/common/ngsim.h"
 #include "mpdm/traffic/driver_population.h"
 #include "mpdm/traffic/generator.h"
+#include "mpdm/traffic/highd_recording.h"
 #include "mpdm/traffic/scenario.h"
 #include "progress.h"
 
@@ -124,7 +126,7 @@ int RunGenerate(const ParsedArgs& args) {
     return 0;
   }
   if (!args.Has("--scenario")) throw UsageError("--scenario NAME is required (see --list)");
-  if (!args.Has("--out")) throw UsageError("--out FILE.csv is required");
+  if (!args.Has("--out")) throw UsageError("--out FILE.csv or --out NN_tracks.csv is required");
   const ScenarioSpec scenario = MakeScenario(args.Get("--scenario"));
   GeneratorOptions options;
   options.minutes = args.GetDouble("--minutes");
@@ -136,6 +138,13 @@ int RunGenerate(const ParsedArgs& args) {
   if (!(options.warmup_s >= 0)) throw UsageError("--warmup must be >= 0");
   options.population = ChoosePopulation(args, scenario);
   const std::string out_path = args.Get("--out");
+  // A highD recording is asked for by its name, and needs a road the release's format can hold.
+  const bool as_highd = out_path.ends_with("_tracks.csv");
+  if (as_highd && (scenario.road.curvature != 0 || !scenario.road.extra_lanes.empty())) {
+    throw UsageError("--out " + out_path + ": scenario '" + scenario.name +
+                     "' has ramps or curves, which a highD recording cannot hold; write it as "
+                     "FILE.csv (NGSIM)");
+  }
 
   GeneratedTraffic traffic;
   {
@@ -146,7 +155,11 @@ int RunGenerate(const ParsedArgs& args) {
     progress.Finish();
   }
   const auto write_start = std::chrono::steady_clock::now();
-  WriteNgsimCsvFile(traffic.table, out_path);
+  if (as_highd) {
+    WriteHighD(RecordAsHighD(traffic, scenario, options.population, options.seed), out_path);
+  } else {
+    WriteNgsimCsvFile(traffic.table, out_path);
+  }
   const double write_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - write_start).count();
   if (args.Has("--json")) {
@@ -163,13 +176,19 @@ int RunGenerate(const ParsedArgs& args) {
 void RegisterGenerateCommand(Registry& registry) {
   registry.Add(
       {.path = {"generate"},
-       .summary = "simulate highway traffic and write it as NGSIM trajectories",
+       .summary = "simulate highway traffic and write it as NGSIM or highD trajectories",
        .description =
            "Simulates SCENARIO with human drivers drawn from the driver population (IDM,\n"
            "MOBIL, gap acceptance, lane-change paths, in-lane wander) and writes the\n"
            "recorded period as an NGSIM portal CSV with all 25 columns (feet, 10 Hz,\n"
            "Local_Y at the front centre, measurement noise on Local_X/Local_Y). The\n"
            "warm-up is simulated but not written. The same seed gives the same file.\n"
+           "\n"
+           "--out NN_tracks.csv writes a highD recording instead (NN_recordingMeta.csv\n"
+           "and NN_tracksMeta.csv beside it; straight roads without ramps, the highd-*\n"
+           "scenarios): 5 Hz, 0.01 resolution, velocities with the population's tracking\n"
+           "error, as the shared highD copy was recorded (traffic/highd_recording.h).\n"
+           "Models trained on highd-* traffic should be trained on these files.\n"
            "\n"
            "The population defaults to the calibrated one of the scenario's site when it\n"
            "exists (traffic/data/population.json, fitted to NGSIM, for us101-* and i80-*;\n"
@@ -186,7 +205,9 @@ void RegisterGenerateCommand(Registry& registry) {
              .help = "recorded minutes",
              .default_value = "15"},
             {.name = "--seed", .value_name = "S", .help = "random seed", .default_value = "1"},
-            {.name = "--out", .value_name = "FILE.csv", .help = "output file"},
+            {.name = "--out",
+             .value_name = "FILE",
+             .help = "output: FILE.csv (NGSIM) or NN_tracks.csv (highD)"},
             {.name = "--population",
              .value_name = "FILE.json",
              .help = "driver population (default: the calibrated one)"},

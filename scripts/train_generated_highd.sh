@@ -30,7 +30,7 @@ for id in 01 06 26 30 36; do
   [ -f "$f" ] || { echo "train_generated_highd: $f not found (set MPDM_DATA_DIR)" >&2; exit 1; }
 done
 generate() {  # SCENARIO SEED: prints the file
-  local f="$out/$1-seed$2.csv"
+  local f="$out/$1-seed$2_tracks.csv"  # a highD recording (traffic/highd_recording.h)
   [ -f "$f" ] || "$mpdm" generate --scenario "$1" --minutes 15 --seed "$2" --out "$f" \
     > "$out/$1-seed$2.log" 2>&1
   echo "$f"

@@ -618,4 +618,69 @@ Ar1Fit FitAr1(const std::vector<std::vector<double>>& series, double dt) {
   return fit;
 }
 
+VelocityErrorFit FitVelocityError(std::span<const Recording> recordings,
+                                  double position_resolution_m, double velocity_resolution_mps) {
+  if (!(position_resolution_m >= 0) || !(velocity_resolution_mps >= 0)) {
+    throw std::invalid_argument("FitVelocityError: resolutions must be >= 0");
+  }
+  // Per axis: sums of r^2 and of r_k r_k-1, and the pairs' count.
+  std::array<double, 2> sum2{}, sum_lag{};
+  std::size_t n = 0, pairs = 0;
+  double h = 0;
+  for (const Recording& rec : recordings) {
+    if (rec.format != RecordingFormat::kHighD || !(rec.source_frame_rate > 0)) continue;
+    const double steps = 1.0 / (rec.source_frame_rate * kFrameSeconds);
+    const auto step = static_cast<std::size_t>(std::lround(steps));
+    if (step < 1 || std::fabs(steps - static_cast<double>(step)) > 1e-9) continue;
+    if (h != 0 && std::fabs(h - 1.0 / rec.source_frame_rate) > 1e-12) {
+      throw std::invalid_argument("FitVelocityError: recordings of different frame rates");
+    }
+    h = 1.0 / rec.source_frame_rate;
+    for (const Track& t : rec.tracks) {
+      const std::vector<TrackPoint>& p = t.points;
+      std::array<double, 2> previous{};
+      bool has_previous = false;
+      for (std::size_t i = step; i + step < p.size(); ++i) {
+        if ((p[i].frame - 1) % static_cast<std::int32_t>(step) != 0) continue;
+        const std::array<double, 2> r = {p[i].vx - (p[i + step].x - p[i - step].x) / (2 * h),
+                                         p[i].vy - (p[i + step].y - p[i - step].y) / (2 * h)};
+        for (int a = 0; a < 2; ++a) {
+          sum2[a] += r[a] * r[a];
+          if (has_previous) sum_lag[a] += r[a] * previous[a];
+        }
+        ++n;
+        pairs += has_previous;
+        previous = r;
+        has_previous = true;
+      }
+    }
+  }
+  if (n < 100 || pairs == 0) {
+    throw std::invalid_argument("FitVelocityError: fewer than 100 file frames with neighbours");
+  }
+  const double rounding = position_resolution_m * position_resolution_m / (24 * h * h) +
+                          velocity_resolution_mps * velocity_resolution_mps / 12;
+  VelocityErrorFit fit;
+  fit.residuals = n;
+  std::array<double, 2> sd{}, lag{}, sigma{}, rho{};
+  for (int a = 0; a < 2; ++a) {
+    const double var = sum2[a] / static_cast<double>(n);
+    const double cov = sum_lag[a] / static_cast<double>(pairs);
+    sd[a] = std::sqrt(var);
+    lag[a] = var > 0 ? cov / var : 0;
+    const double error_var = std::max(var - rounding, 0.0);
+    sigma[a] = std::sqrt(error_var);
+    rho[a] = error_var > 0 ? std::clamp(cov / error_var, 0.0, 0.99) : 0;
+  }
+  fit.residual_sd_longitudinal = sd[0];
+  fit.residual_sd_lateral = sd[1];
+  fit.residual_lag1_longitudinal = lag[0];
+  fit.residual_lag1_lateral = lag[1];
+  fit.sd_longitudinal = sigma[0];
+  fit.sd_lateral = sigma[1];
+  fit.correlation_longitudinal = rho[0];
+  fit.correlation_lateral = rho[1];
+  return fit;
+}
+
 }  // namespace mpdm

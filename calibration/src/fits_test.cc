@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "mpdm/common/error.h"
+#include "mpdm/common/highd.h"
 #include "mpdm/common/units.h"
 
 namespace mpdm {
@@ -396,6 +397,75 @@ TEST(Ar1Test, RecoversAKnownProcessAndIgnoresEachSeriesOwnOffset) {
   EXPECT_NEAR(fit.StationarySd(), fit.sigma_e / std::sqrt(1 - fit.phi * fit.phi), 1e-12);
   EXPECT_THROW(FitAr1(series, 0.0), std::invalid_argument);
   EXPECT_THROW(FitAr1({{1.0, 2.0}}, dt), std::invalid_argument);
+}
+
+// A highD table of `vehicles` cars at 5 Hz in lane 1 of direction 2, weaving smoothly, whose
+// velocities carry AR(1) errors of known sd and correlation per axis and whose numbers are
+// rounded to the release's 0.01.
+HighDTable WeavingTable(int vehicles, double sd_x, double rho_x, double sd_y, double rho_y) {
+  const auto grid = [](double v) { return std::round(v * 100.0) / 100.0; };
+  HighDTable t;
+  t.source = "synthetic";
+  t.meta.frame_rate = 5.0;
+  t.meta.lower_lane_markings = {14.0, 18.0};
+  std::mt19937_64 rng(17);
+  std::normal_distribution<double> z(0.0, 1.0);
+  for (int id = 1; id <= vehicles; ++id) {
+    HighDTrackMeta m;
+    m.id = id;
+    m.width = 4.5;
+    m.height = 1.9;
+    m.initial_frame = 1;
+    m.final_frame = 100;
+    m.num_frames = 100;
+    m.driving_direction = 2;
+    t.tracks_meta.push_back(m);
+    const double v0 = 25.0 + id % 7, phase = 0.1 * id;
+    double ex = 0, ey = 0;
+    for (int f = 1; f <= 100; ++f) {
+      const double time = (f - 1) / 5.0;
+      ex = f == 1 ? sd_x * z(rng) : rho_x * ex + std::sqrt(1 - rho_x * rho_x) * sd_x * z(rng);
+      ey = f == 1 ? sd_y * z(rng) : rho_y * ey + std::sqrt(1 - rho_y * rho_y) * sd_y * z(rng);
+      HighDTrackRow r;
+      r.frame = f;
+      r.id = id;
+      r.width = m.width;
+      r.height = m.height;
+      r.x = grid(v0 * time - 2.25);
+      r.y = grid(16.0 + 0.4 * std::sin(0.3 * time + phase) - 0.95);
+      r.vx = grid(v0 + ex);
+      r.vy = grid(0.12 * std::cos(0.3 * time + phase) + ey);
+      t.rows.push_back(r);
+    }
+  }
+  return t;
+}
+
+TEST(VelocityErrorTest, RecoversTheTrackingErrorUnderTheReleasesRounding) {
+  const std::vector<Recording> recs =
+      BuildHighDRecordings(WeavingTable(400, 0.08, 0.35, 0.012, 0.78));
+  const VelocityErrorFit fit = FitVelocityError(recs);
+  EXPECT_EQ(fit.residuals, 400u * 98u);
+  EXPECT_NEAR(fit.sd_longitudinal, 0.08, 0.08 * 0.05);
+  EXPECT_NEAR(fit.correlation_longitudinal, 0.35, 0.05);
+  EXPECT_NEAR(fit.sd_lateral, 0.012, 0.012 * 0.05);
+  EXPECT_NEAR(fit.correlation_lateral, 0.78, 0.05);
+  // Uncorrected, the positions' rounding alone would read as 0.0102 m/s of lateral error.
+  EXPECT_GT(fit.residual_sd_lateral, 0.015);
+  // Without error, only the rounding is left, and it is all removed.
+  const VelocityErrorFit exact =
+      FitVelocityError(BuildHighDRecordings(WeavingTable(50, 0, 0, 0, 0)));
+  EXPECT_LT(exact.sd_lateral, 0.002);
+  EXPECT_NEAR(exact.residual_sd_lateral, std::sqrt(0.0001 / (24 * 0.04) + 0.0001 / 12), 0.001);
+}
+
+TEST(VelocityErrorTest, SkipsWhatHasNoFileFramesAndRefusesTooLittle) {
+  std::vector<Recording> recs = BuildHighDRecordings(WeavingTable(1, 0.1, 0, 0.1, 0));
+  EXPECT_THROW(FitVelocityError(recs), std::invalid_argument);  // 98 residuals
+  recs[0].format = RecordingFormat::kNgsim;
+  EXPECT_THROW(FitVelocityError(recs), std::invalid_argument);
+  EXPECT_THROW(FitVelocityError(BuildHighDRecordings(WeavingTable(5, 0, 0, 0, 0)), -1.0),
+               std::invalid_argument);
 }
 
 }  // namespace

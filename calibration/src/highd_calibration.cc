@@ -10,7 +10,9 @@
 
 #include "mpdm/calibration/validation.h"
 #include "mpdm/common/error.h"
+#include "mpdm/common/highd.h"
 #include "mpdm/traffic/generator.h"
+#include "mpdm/traffic/highd_recording.h"
 #include "mpdm/traffic/scenario.h"
 
 namespace mpdm {
@@ -109,7 +111,8 @@ std::vector<Recording> Simulate(const std::string& scenario_name, double referen
   GeneratorOptions g;
   g.minutes = minutes;
   g.population = population;
-  return BuildRecordings(GenerateTraffic(scenario, g).table);
+  return BuildHighDRecordings(
+      RecordAsHighD(GenerateTraffic(scenario, g), scenario, population, g.seed));
 }
 
 // The candidate models by held-out likelihood; the population takes the best of those the
@@ -263,6 +266,11 @@ HighDCalibrationResult CalibrateOnRecordings(std::span<const Recording> fit,
   report.accepted_lead = FitLogNormal(lead);
   report.accepted_lag = FitLogNormal(lag);
   report.wander = FitAr1(wander, wander_dt);
+  // Only release-format files have velocities of their own to compare with their positions.
+  if (std::any_of(fit.begin(), fit.end(),
+                  [](const Recording& r) { return r.format == RecordingFormat::kHighD; })) {
+    report.velocity_error = FitVelocityError(fit);
+  }
   report.lane_changes = SummariseLaneChanges(lane_changes);
   Report(progress, "fitting critical gaps and wander", 1, 1);
   if (report.lane_changes.accepted < 10 || free_cars.size() < 10) {
@@ -365,9 +373,15 @@ HighDCalibrationResult CalibrateOnRecordings(std::span<const Recording> fit,
   p.lane_offset_sd_m = w.offset_sd_m;
   p.wander_amplitude_m = std::numbers::sqrt2 * sd;
   p.wander_period_s = speed_sd > 0 ? std::max(1.0, 2 * std::numbers::pi * sd / speed_sd) : 60.0;
-  // highD's positions are smoothed by its own processing: no measurement noise to copy.
+  // highD's positions are smoothed by its own processing: no white noise on them to copy. What
+  // its files do carry is velocities that differ from the positions' differences, and generated
+  // traffic is recorded with that error (traffic/highd_recording.h).
   p.noise_longitudinal_m = 0.0;
   p.noise_lateral_m = 0.0;
+  p.velocity_error_longitudinal_mps = report.velocity_error.sd_longitudinal;
+  p.velocity_error_lateral_mps = report.velocity_error.sd_lateral;
+  p.velocity_error_longitudinal_correlation = report.velocity_error.correlation_longitudinal;
+  p.velocity_error_lateral_correlation = report.velocity_error.correlation_lateral;
   if (!options.speed_scenario.empty() && p.change_choice_scale > 0) {
     CorrectChoiceRate(options, choice_options, result.reference_speed_mps, progress, p,
                       report.lane_choice);

@@ -8,7 +8,9 @@
 #include <gtest/gtest.h>
 
 #include "mpdm/common/error.h"
+#include "mpdm/common/highd.h"
 #include "mpdm/traffic/generator.h"
+#include "mpdm/traffic/highd_recording.h"
 #include "mpdm/traffic/scenario.h"
 
 namespace mpdm {
@@ -29,9 +31,14 @@ class CalibrateOnGeneratedTraffic : public ::testing::Test {
     g.population.desired_speed_factor = Distribution::Normal(1.0, 0.08, 0.8, 1.2);
     g.population.noise_longitudinal_m = 0;
     g.population.noise_lateral_m = 0;
+    g.population.velocity_error_longitudinal_mps = 0.06;
+    g.population.velocity_error_longitudinal_correlation = 0.4;
+    g.population.velocity_error_lateral_mps = 0.02;
+    g.population.velocity_error_lateral_correlation = 0.7;
     population_ = new DriverPopulation(g.population);
     free_flow_speed_ = scenario.free_flow_speed;
-    recordings_ = new std::vector<Recording>(BuildRecordings(GenerateTraffic(scenario, g).table));
+    recordings_ = new std::vector<Recording>(BuildHighDRecordings(
+        RecordAsHighD(GenerateTraffic(scenario, g), scenario, g.population, g.seed)));
     HighDCalibrationOptions options;
     options.idm.max_episodes = 150;
     // An exception here would only skip the tests (ctest counts a skip as no failure): each test
@@ -72,11 +79,14 @@ TEST_F(CalibrateOnGeneratedTraffic, FreeSpeedsAreTheDesiredSpeedsOfCarsAndTrucks
   EXPECT_LT(result_->reference_speed_mps, free_flow_speed_);
   EXPECT_GT(result_->reference_speed_mps, 0.85 * free_flow_speed_);
   EXPECT_GT(r.free_speed.correction, 1.0);
-  // Within 4 %: both medians (the measured one and the simulated correction's) come from a few
-  // hundred free cars, and the simulation's path differs between builds (the
-  // sanitizer build 2.1 % off on 2026-12-17, Release within 2 %).
+  // Within 5 %: both medians (the measured one and the simulated correction's) come from a few
+  // hundred free cars, the simulation's path differs between builds (the sanitizer build 2.1 %
+  // off on 2026-12-17, Release within 2 %), and the check drives the IDM fitted to these 12
+  // minutes, which they hardly constrain (s0 10-11 m against the true 2.5 m): its free cars
+  // cruise further below v0 than the truth's. Recorded as highD, 4.0 % high (2026-12-24; the
+  // same traffic smoothed at 10 Hz, 1.2 %).
   EXPECT_NEAR(result_->reference_speed_mps * result_->population.desired_speed_factor.mean,
-              free_flow_speed_, 0.04 * free_flow_speed_);
+              free_flow_speed_, 0.05 * free_flow_speed_);
   EXPECT_NEAR(result_->population.truck_speed_factor, 0.75, 0.05);
   EXPECT_NEAR(result_->population.desired_speed_factor.stddev /
                   result_->population.desired_speed_factor.mean,
@@ -142,16 +152,32 @@ TEST_F(CalibrateOnGeneratedTraffic, LaneChoiceFollowsMobilAndItsRateIsMatchedByS
 
 TEST_F(CalibrateOnGeneratedTraffic, WanderIsTheGeneratorsSmoothSinusoid) {
   // Each driver weaves on a sinusoid (amplitude about 0.25 m, periods of 8-20 s): deterministic
-  // and smooth, so at 0.1 s an AR(1) finds phi at about 1 and next to no innovation, and the
-  // population still gets a finite wander from the samples' spread.
+  // and smooth, so at the file's 0.2 s an AR(1) finds phi at about 1 and an innovation of about
+  // the sinusoid's step (0.25 m x 2 pi / 12 s x 0.2 s = 0.026 m at most), and the population
+  // still gets a finite wander from the samples' spread.
   const Ar1Fit& w = result_->report.wander;
+  EXPECT_NEAR(w.dt, 0.2, 1e-12);
   EXPECT_GT(w.phi, 0.95);
   EXPECT_LT(w.phi, 1.01);
-  EXPECT_LT(w.sigma_e, 0.01);
+  EXPECT_LT(w.sigma_e, 0.025);
   EXPECT_GT(w.centred_sd_m, 0.02);
   EXPECT_LT(w.centred_sd_m, 0.3);
   EXPECT_TRUE(std::isfinite(result_->population.wander_amplitude_m));
   EXPECT_TRUE(std::isfinite(result_->population.wander_period_s));
+}
+
+TEST_F(CalibrateOnGeneratedTraffic, TheRecordingsVelocityErrorComesBackAndIntoThePopulation) {
+  // Recorded with a known AR(1) error per axis, to the release's 0.01: the fit removes the
+  // rounding and finds the error, and the population takes it.
+  const VelocityErrorFit& v = result_->report.velocity_error;
+  EXPECT_GT(v.residuals, 10000u);
+  EXPECT_NEAR(v.sd_longitudinal, 0.06, 0.006);
+  EXPECT_NEAR(v.correlation_longitudinal, 0.4, 0.06);
+  EXPECT_NEAR(v.sd_lateral, 0.02, 0.002);
+  EXPECT_NEAR(v.correlation_lateral, 0.7, 0.06);
+  EXPECT_EQ(result_->population.velocity_error_lateral_mps, v.sd_lateral);
+  EXPECT_EQ(result_->population.velocity_error_longitudinal_correlation,
+            v.correlation_longitudinal);
 }
 
 TEST(LaneChoiceOnGeneratedTraffic, FindsTheKnownChoiceWithinTheReadingsAttenuation) {

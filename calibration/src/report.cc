@@ -409,7 +409,37 @@ std::string HighDCalibrationMarkdown(const HighDCalibrationResult& result,
         "lane_offset_mean_m "
      << Fmt(p.lane_offset_mean_m, 3) << " (negative: right of the centre), lane_offset_sd_m "
      << Fmt(p.lane_offset_sd_m, 3)
-     << ". Measurement noise is 0: highD's positions are smoothed by its own processing.\n\n";
+     << ". Measurement noise on the positions is 0: highD's positions are smoothed by its own "
+        "processing.\n\n";
+
+  const VelocityErrorFit& ve = r.velocity_error;
+  md << "## The files' velocity error\n\n"
+     << "A release file's velocities are not its positions' differences. At every file frame "
+        "with a file frame on either side, per axis, r = v - (p(+1) - p(-1)) / (2 h), h = "
+     << Fmt(w.dt, 1)
+     << " s (`mpdm::FitVelocityError`). Positions and velocities are written to 0.01; that "
+        "rounding alone makes var r = 0.01^2 / (24 h^2) + 0.01^2 / 12 and no lag-1 correlation, "
+        "so what is left is the velocity error, fitted as an AR(1) per axis (sd sigma, lag-1 "
+        "correlation rho = cov(r_k, r_k-1) / sigma^2).\n\n"
+     << "| axis | residuals | sd of r (m/s) | lag-1 correlation of r | sigma (m/s) | rho |\n"
+        "|---|---|---|---|---|---|\n"
+     << "| along the road | " << ve.residuals << " | " << Fmt(ve.residual_sd_longitudinal, 4)
+     << " | " << Fmt(ve.residual_lag1_longitudinal, 3) << " | " << Fmt(ve.sd_longitudinal, 4)
+     << " | " << Fmt(ve.correlation_longitudinal, 3) << " |\n"
+     << "| lateral | " << ve.residuals << " | " << Fmt(ve.residual_sd_lateral, 4) << " | "
+     << Fmt(ve.residual_lag1_lateral, 3) << " | " << Fmt(ve.sd_lateral, 4) << " | "
+     << Fmt(ve.correlation_lateral, 3) << " |\n\n"
+     << "Generated highD-like traffic is recorded with this error, at 5 Hz and to 0.01, as "
+        "release files read by highD's own reader (traffic/highd_recording.h): "
+        "velocity_error_longitudinal_mps "
+     << Fmt(p.velocity_error_longitudinal_mps, 4) << " (correlation "
+     << Fmt(p.velocity_error_longitudinal_correlation, 3) << "), velocity_error_lateral_mps "
+     << Fmt(p.velocity_error_lateral_mps, 4) << " (correlation "
+     << Fmt(p.velocity_error_lateral_correlation, 3)
+     << "). Small as it is, it matters for prediction: between two file frames the reader's "
+        "Hermite curve turns the positions' rounding and this error into lateral speed, which "
+        "models trained on exact generated velocities read as the start of a lane change "
+        "([results.md](results.md#the-sim-to-real-gap-on-highd-generated-highd-like-traffic)).\n\n";
 
   const LaneChangeRates& rates = r.rates;
   md << "## Lane-change rates\n\n"

@@ -41,7 +41,7 @@ constexpr int kHighDLkFuture = 40;  // highD LK samples keep 4 s of observed fut
 // Which samples the rules above select, for the cache key. Models store kDatasetProtocolVersion
 // (the features a sample has); a change of selection alone leaves trained models valid.
 // 2: the highD rules; 3: generated highD-like tracks observed at 5 Hz (common/recording.cc).
-constexpr int kSampleRulesRevision = 3;
+constexpr int kSampleRulesRevision = 4;
 
 // A recorded point's road frame. Recordings live on a straight reference line along x
 // (recording.h): s = x, d = y and the velocities are already along and across the road, so no

@@ -133,12 +133,13 @@ TrainingDataProvenance DescribeTrainingData(const BehaviorDataset& dataset) {
   bool highd = false;
   for (const Recording& r : dataset.recordings()) {
     const std::string name = std::filesystem::path(r.source).filename().string();
-    if (r.format == RecordingFormat::kHighD) {
+    if (r.location == "highd-sim") {
+      // Generated with the population fitted to highD (in either format): highD's terms.
+      highd = true;
+      files["generated traffic (highD-fitted population)"].insert(name);
+    } else if (r.format == RecordingFormat::kHighD) {
       highd = true;
       files["highD (real)"].insert(name);
-    } else if (r.location == "highd-sim") {
-      highd = true;  // generated with the population fitted to highD: highD's terms
-      files["generated traffic (highD-fitted population)"].insert(name);
     } else if (r.location.ends_with("-sim")) {
       files["generated traffic"].insert(name);
     } else {

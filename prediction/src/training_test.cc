@@ -180,6 +180,16 @@ TEST(TrainingTest, ProvenanceNamesTheDataAndHighDsTerms) {
   EXPECT_EQ(g.trained_on,
             "generated traffic (highD-fitted population): highd-free-seed1.csv (training split)");
   EXPECT_THAT(g.terms, HasSubstr("non-commercial research use only"));
+
+  // ... also when it is recorded in highD's own format, which is not real highD.
+  recs.resize(0);
+  recs.push_back(
+      recording(RecordingFormat::kHighD, "out/highd-free-seed1_tracks.csv", "highd-sim"));
+  const TrainingDataProvenance h = DescribeTrainingData(BehaviorDataset::Build(recs, {}));
+  EXPECT_EQ(h.trained_on,
+            "generated traffic (highD-fitted population): "
+            "highd-free-seed1_tracks.csv (training split)");
+  EXPECT_THAT(h.terms, HasSubstr("non-commercial research use only"));
 }
 
 // Rewrites the "normalization" metadata of a model file through `edit`.

@@ -205,4 +205,31 @@ struct Ar1Fit {
 // Preconditions: dt > 0; at least 10 pairs (std::invalid_argument).
 Ar1Fit FitAr1(const std::vector<std::vector<double>>& series, double dt);
 
+// ------------------------------------------------------------------------------------------------
+// The error of a release file's velocities (highD's tracking).
+
+// At every file frame of a highD-format recording with a file frame on either side (the 10 Hz
+// frames on file frames hold the file's values exactly), per road axis the residual
+// r = v - (p(+1) - p(-1)) / (2 h) of the velocity against the positions' central difference (h
+// the file's frame interval). With positions rounded to q and velocities to q_v (uniform
+// errors) and the velocity error an AR(1) of sd sigma and lag-1 correlation rho:
+//   var r = sigma^2 + q^2 / (24 h^2) + q_v^2 / 12,   cov(r_k, r_k-1) = rho sigma^2
+// (the positions' rounding enters r_k and r_k-1 through different frames). What the
+// differences of smooth motion leave (h^2 / 6 times the jerk) is counted as error: the fit
+// describes the files, and a recording made with its sigma and rho reproduces their residuals.
+struct VelocityErrorFit {
+  std::size_t residuals = 0;  // frames with both neighbours, pooled over the axes' recordings
+  double residual_sd_longitudinal = 0, residual_sd_lateral = 0;      // m/s
+  double residual_lag1_longitudinal = 0, residual_lag1_lateral = 0;  // correlation
+  double sd_longitudinal = 0, sd_lateral = 0;                        // sigma, m/s
+  double correlation_longitudinal = 0, correlation_lateral = 0;      // rho, clamped to [0, 0.99]
+};
+
+// Pooled over `recordings` (those of format kHighD whose file frames lie on the 10 Hz grid:
+// 10 Hz divisible by source_frame_rate; others are skipped). Throws std::invalid_argument when
+// fewer than 100 residuals remain, or for negative resolutions.
+VelocityErrorFit FitVelocityError(std::span<const Recording> recordings,
+                                  double position_resolution_m = 0.01,
+                                  double velocity_resolution_mps = 0.01);
+
 }  // namespace mpdm

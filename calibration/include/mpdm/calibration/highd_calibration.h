@@ -8,6 +8,8 @@
 //   - critical lead and lag gaps from accepted AND rejected gaps (FitCriticalGaps);
 //   - lane-change duration and lateral profile (AnalyseLaneChanges);
 //   - in-lane lateral wander as an AR(1) process at the file's rate (FitAr1);
+//   - the error of the files' velocities against their positions (FitVelocityError), with which
+//     generated traffic is recorded (traffic/highd_recording.h);
 //   - lane-change rates per lane, density and vehicle class; trucks' share, lanes and speeds;
 //   - discretionary lane changes as a discrete choice: MOBIL's politeness, threshold and
 //     keep-right bias with the spread of real drivers about its rule, the model chosen among
@@ -110,6 +112,8 @@ struct HighDCalibrationReport {
   CriticalGapFit critical_gaps;
   LogNormalFit accepted_lead, accepted_lag;  // the accepted gaps alone (what NGSIM allowed)
   Ar1Fit wander;
+  // Of the fitted recordings' velocities; all zero when none is in highD's format.
+  VelocityErrorFit velocity_error;
   LaneChangeRates rates;
   FreeSpeedFit free_speed;
   LaneChoiceReport lane_choice;
