@@ -24,7 +24,7 @@ class CalibrateOnGeneratedTraffic : public ::testing::Test {
     ScenarioSpec scenario = MakeScenario("highd-free");
     scenario.truck_share = 0.25;
     GeneratorOptions g;
-    g.minutes = 12;
+    g.minutes = 20;
     g.seed = 3;
     g.population = DefaultPopulation();
     g.population.truck_speed_factor = 0.75;
@@ -81,10 +81,10 @@ TEST_F(CalibrateOnGeneratedTraffic, FreeSpeedsAreTheDesiredSpeedsOfCarsAndTrucks
   EXPECT_GT(r.free_speed.correction, 1.0);
   // Within 5 %: both medians (the measured one and the simulated correction's) come from a few
   // hundred free cars, the simulation's path differs between builds (the sanitizer build 2.1 %
-  // off on 2026-12-17, Release within 2 %), and the check drives the IDM fitted to these 12
+  // off on 2026-12-17, Release within 2 %), and the check drives the IDM fitted to these 20
   // minutes, which they hardly constrain (s0 10-11 m against the true 2.5 m): its free cars
-  // cruise further below v0 than the truth's. Recorded as highD, 4.0 % high (2026-12-24; the
-  // same traffic smoothed at 10 Hz, 1.2 %).
+  // cruise further below v0 than the truth's. Recorded as highD, 3.2 % high (2026-12-24,
+  // Release; 12 minutes gave 4.0 %, 5.6 % in the sanitizer build).
   EXPECT_NEAR(result_->reference_speed_mps * result_->population.desired_speed_factor.mean,
               free_flow_speed_, 0.05 * free_flow_speed_);
   EXPECT_NEAR(result_->population.truck_speed_factor, 0.75, 0.05);
@@ -108,8 +108,9 @@ TEST_F(CalibrateOnGeneratedTraffic, LaneChangesAndGapsAreFoundAndFitted) {
   EXPECT_LT(r.lane_changes.duration_s.median, mean * 1.5);
   // The correction by simulation scales the measured durations (5-95 % of the motion) until
   // generated ones measure alike; the population's planned mean must come back. (For these
-  // drivers the measured median, 4.54 s, is already close to the planned 4.5 s; on highD the
-  // correction is 0.85.)
+  // drivers the measured median, 4.66 s from 71 changes, is already close to the planned 4.5 s,
+  // and the corrected mean is 4.36 s; on highD the correction is 0.83. Over 12 minutes, 39
+  // changes left the corrected mean 11 % short.)
   ASSERT_FALSE(r.duration_correction.simulated_median_s.empty());
   EXPECT_NEAR(result_->population.lane_change_duration_s.mean, mean, 0.1 * mean);
   // Critical gaps below the accepted ones, as every driver's own minimum is.

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <random>
+#include <stdexcept>
 #include <vector>
 
 #include "mpdm/common/error.h"
@@ -44,6 +45,16 @@ HighDTable RecordAsHighD(const GeneratedTraffic& traffic, const ScenarioSpec& sc
     throw InputError("scenario '" + scenario.name +
                      "': a highD-format recording needs a straight road of main lanes only");
   }
+  for (const double rho : {population.velocity_error_longitudinal_correlation,
+                           population.velocity_error_lateral_correlation}) {
+    if (!(rho >= 0 && rho < 1)) {
+      throw std::invalid_argument("RecordAsHighD: a velocity error correlation outside [0, 1)");
+    }
+  }
+  if (!(population.velocity_error_longitudinal_mps >= 0) ||
+      !(population.velocity_error_lateral_mps >= 0)) {
+    throw std::invalid_argument("RecordAsHighD: a negative or NaN velocity error");
+  }
   HighDTable out;
   out.source = traffic.table.source;
   out.meta.id = 1;
@@ -53,6 +64,9 @@ HighDTable RecordAsHighD(const GeneratedTraffic& traffic, const ScenarioSpec& sc
     out.meta.lower_lane_markings.push_back(ToGrid(kMedianMarkingY + k * road.lane_width));
   }
 
+  const bool windowed = scenario.observed_s_begin != 0 || scenario.observed_s_end != 0;
+  const double seen_begin = windowed ? scenario.observed_s_begin : 0.0;
+  const double seen_end = windowed ? scenario.observed_s_end : road.length;
   std::map<std::int64_t, std::vector<const NgsimRow*>> rows_of;
   for (const NgsimRow& r : traffic.table.rows) rows_of[r.vehicle_id].push_back(&r);
   std::mt19937_64 rng = MakeTrafficRng(scenario.name, seed, 3);
@@ -77,6 +91,7 @@ HighDTable RecordAsHighD(const GeneratedTraffic& traffic, const ScenarioSpec& sc
       if (rows[i - 1]->frame_id + 1 != r->frame_id || rows[i + 1]->frame_id != r->frame_id + 1) {
         continue;  // the generator's tracks are contiguous; a gap leaves the frame unobserved
       }
+      if (centre_s(r) < seen_begin || centre_s(r) > seen_end) continue;  // out of view
       const double vs = (centre_s(rows[i + 1]) - centre_s(rows[i - 1])) / (2 * kFrameSeconds);
       const double vd = (centre_d(rows[i + 1]) - centre_d(rows[i - 1])) / (2 * kFrameSeconds);
       HighDTrackRow k;
@@ -84,8 +99,9 @@ HighDTable RecordAsHighD(const GeneratedTraffic& traffic, const ScenarioSpec& sc
       k.id = id;
       k.width = ToGrid(length);
       k.height = ToGrid(width);
-      // Direction 2: image x is s, image y grows away from the median (d = median - y).
-      k.x = ToGrid(centre_s(r) - length / 2);
+      // Direction 2: image x is s from where the view begins, image y grows away from the
+      // median (d = median - y).
+      k.x = ToGrid(centre_s(r) - seen_begin - length / 2);
       k.y = ToGrid(kMedianMarkingY - centre_d(r) - width / 2);
       k.vx = ToGrid(vs + along.Next(rng));
       k.vy = ToGrid(-vd - across.Next(rng));

@@ -11,8 +11,10 @@ namespace mpdm {
 namespace {
 
 // `vehicles` cars of 4.5 x 1.8 m at 30 m/s on lane 2's centre (d = -1.5 lane widths), on 10 Hz
-// frames 1..frames, spaced 50 m apart, as the generator writes them (NGSIM units).
-GeneratedTraffic Cruising(const ScenarioSpec& scenario, int vehicles, int frames) {
+// frames 1..frames, car i starting at s = start + 50 i, as the generator writes them (NGSIM
+// units).
+GeneratedTraffic Cruising(const ScenarioSpec& scenario, int vehicles, int frames,
+                          double start = 300.0) {
   GeneratedTraffic g;
   for (int id = 1; id <= vehicles; ++id) {
     for (int f = 1; f <= frames; ++f) {
@@ -23,7 +25,7 @@ GeneratedTraffic Cruising(const ScenarioSpec& scenario, int vehicles, int frames
       r.width = 1.8 * kMetersToFeet;
       r.vehicle_class = id == 2 ? 3 : 2;
       r.lane_id = 2;
-      const double s = 50.0 * id + 30.0 * (f - 1) * kFrameSeconds;
+      const double s = start + 50.0 * id + 30.0 * (f - 1) * kFrameSeconds;
       r.local_y = (s + 2.25) * kMetersToFeet;
       r.local_x = 1.5 * scenario.road.lane_width * kMetersToFeet;
       g.table.rows.push_back(r);
@@ -53,9 +55,9 @@ TEST(RecordAsHighDTest, WritesTheReleasesGeometryAtFiveHertzFromOddFramesWithNei
   ASSERT_EQ(t.rows.size(), 8u);
   for (const HighDTrackRow& r : t.rows) {
     const double time = (2 * r.frame - 2) * kFrameSeconds;  // of 10 Hz frame 2 frame - 1
-    EXPECT_NEAR(r.x, 50.0 * static_cast<double>(r.id) + 30.0 * time - 2.25,
-                0.0051);                                        // half the release grid
-    EXPECT_NEAR(r.y, kMedianMarkingY + 1.5 * w - 0.9, 0.0051);  // half the release grid
+    // x from where the drone's view begins (s = 300 m); 0.0051: half the release grid.
+    EXPECT_NEAR(r.x, 50.0 * static_cast<double>(r.id) + 30.0 * time - 2.25, 0.0051);
+    EXPECT_NEAR(r.y, kMedianMarkingY + 1.5 * w - 0.9, 0.0051);
     EXPECT_EQ(r.width, 4.5);
     EXPECT_EQ(r.height, 1.8);
     EXPECT_EQ(r.vx, 30.0);
@@ -67,8 +69,28 @@ TEST(RecordAsHighDTest, WritesTheReleasesGeometryAtFiveHertzFromOddFramesWithNei
   EXPECT_EQ(t.meta.num_trucks, 1);
 }
 
-TEST(RecordAsHighDTest, VelocitiesCarryThePopulationsAutoregressiveError) {
+TEST(RecordAsHighDTest, OnlyTheObservedStretchIsRecorded) {
+  // highd-free simulates 870 m and the drone sees s 300-720: a car driving from s 250 at 30 m/s
+  // is recorded from where its centre enters the view until it leaves it.
   const ScenarioSpec scenario = MakeScenario("highd-free");
+  ASSERT_EQ(scenario.observed_s_begin, 300.0);
+  ASSERT_EQ(scenario.observed_s_end, 720.0);
+  const HighDTable t =
+      RecordAsHighD(Cruising(scenario, 1, 181, 200.0), scenario, DriverPopulation{}, 1);
+  ASSERT_FALSE(t.rows.empty());
+  // Centre s = 250 + 3 (f - 1) on 10 Hz frame f: in view for f in [17.67, 157.67], so the odd
+  // frames 19..157, file frames 10..79.
+  EXPECT_EQ(t.rows.front().frame, 10);
+  EXPECT_EQ(t.rows.back().frame, 79);
+  EXPECT_NEAR(t.rows.front().x, 250.0 + 3.0 * 18 - 300.0 - 2.25, 0.0051);
+  EXPECT_EQ(t.rows.size(), 70u);
+}
+
+TEST(RecordAsHighDTest, VelocitiesCarryThePopulationsAutoregressiveError) {
+  // Every car in view all the time: the road long and seen whole.
+  ScenarioSpec scenario = MakeScenario("highd-free");
+  scenario.road.length = 20000.0;
+  scenario.observed_s_begin = scenario.observed_s_end = 0.0;
   DriverPopulation p;
   p.velocity_error_longitudinal_mps = 0.08;
   p.velocity_error_longitudinal_correlation = 0.35;
@@ -103,9 +125,16 @@ TEST(RecordAsHighDTest, VelocitiesCarryThePopulationsAutoregressiveError) {
   EXPECT_GT(differ, t.rows.size() / 2);
 }
 
-TEST(RecordAsHighDTest, RefusesRoadsTheReleaseCannotHold) {
+TEST(RecordAsHighDTest, RefusesRoadsTheReleaseCannotHoldAndErrorsThatAreNone) {
   const ScenarioSpec us101 = MakeScenario("us101-free");
   EXPECT_THROW(RecordAsHighD(Cruising(us101, 1, 11), us101, DriverPopulation{}, 1), InputError);
+  const ScenarioSpec highd = MakeScenario("highd-free");
+  DriverPopulation p;
+  p.velocity_error_lateral_correlation = 1.0;  // a random walk, not a tracking error
+  EXPECT_THROW(RecordAsHighD(Cruising(highd, 1, 11), highd, p, 1), std::invalid_argument);
+  p.velocity_error_lateral_correlation = 0;
+  p.velocity_error_longitudinal_mps = std::nan("");
+  EXPECT_THROW(RecordAsHighD(Cruising(highd, 1, 11), highd, p, 1), std::invalid_argument);
 }
 
 }  // namespace

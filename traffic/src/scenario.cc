@@ -45,8 +45,10 @@ ScenarioSpec I80Base() {
 }
 
 // highD (German A-roads near Cologne, drone-recorded): one driving direction of three main lanes
-// of 3.75 m (the recordings' markings are 3.65-4.08 m apart), straight, over the 420 m the drone
-// sees; no ramps. Trucks (a fifth of the vehicles there) keep to the two right lanes.
+// of 3.75 m (the recordings' markings are 3.65-4.08 m apart), straight, no ramps; the drone sees
+// 420 m, simulated with 300 m before them (10 s at highD's speeds: a lane change takes about 6 s
+// and is decided before it shows) and 150 m after. Trucks (a fifth of the vehicles there) keep
+// to the two right lanes.
 ScenarioSpec HighDBase() {
   ScenarioSpec s;
   s.location = "highd-sim";
@@ -54,7 +56,9 @@ ScenarioSpec HighDBase() {
   s.road.location = s.location;
   s.road.main_lanes = 3;
   s.road.lane_width = 3.75;
-  s.road.length = 420.0;
+  s.observed_s_begin = 300.0;
+  s.observed_s_end = 720.0;
+  s.road.length = 870.0;
   s.population = "population_highd.json";
   return s;
 }
@@ -76,8 +80,9 @@ ScenarioSpec WithHighDDemand(ScenarioSpec s, const std::string& level) {
   } else {
     s.mainline_inflow = 1500.0;
     s.truck_share = 0.16;
-    s.bottleneck = BottleneckSpec{.s_begin = s.road.length - 80.0,
-                                  .s_end = s.road.length,
+    // The last 80 m the drone sees, as in the recordings whose queue reaches into the view.
+    s.bottleneck = BottleneckSpec{.s_begin = s.observed_s_end - 80.0,
+                                  .s_end = s.observed_s_end,
                                   .speed = 15.0,
                                   .wave_amplitude = 6.0,
                                   .wave_period_s = 90.0,
@@ -135,9 +140,10 @@ ScenarioSpec Build(const std::string& name) {
     s.exit_fraction = 0.0;
   }
   s.name = name;
-  const std::string site_text = site == "us101"   ? "US-101-like 5 lanes + ramps, 640 m"
-                                : site == "highd" ? "highD-like 3 lanes, straight, 420 m"
-                                                  : "I-80-like 6 lanes + ending on-ramp, 500 m";
+  const std::string site_text = site == "us101" ? "US-101-like 5 lanes + ramps, 640 m"
+                                : site == "highd"
+                                    ? "highD-like 3 lanes, straight, 420 m seen of 870 m"
+                                    : "I-80-like 6 lanes + ending on-ramp, 500 m";
   std::ostringstream d;
   d << site_text << ": ";
   if (level == "free") d << "free flow, ";
@@ -192,6 +198,13 @@ void Validate(const ScenarioSpec& s) {
           "must be in [0, speed)");
     Check(b.wave_period_s > 0 && b.approach >= 0, s, "bottleneck",
           "wave_period_s must be positive and approach >= 0");
+  }
+  if (s.observed_s_begin != 0 || s.observed_s_end != 0) {
+    Check(s.observed_s_begin >= 0 && s.observed_s_begin < s.observed_s_end &&
+              s.observed_s_end <= s.road.length,
+          s, "observed_s_begin",
+          "[" + FormatNumber(s.observed_s_begin) + ", " + FormatNumber(s.observed_s_end) +
+              "] m must lie inside the road");
   }
   try {
     (void)Road::FromSpec(s.road);

@@ -87,7 +87,10 @@ TEST(ScenarioTest, HighDIsThreeStraightLanesWithTrucksAndItsOwnPopulation) {
     const ScenarioSpec s = MakeScenario(name);
     const Road road = Road::FromSpec(s.road);
     EXPECT_EQ(road.lanes().size(), 3u);  // main lanes only: no ramps
-    EXPECT_DOUBLE_EQ(s.road.length, 420.0);
+    // The drone's 420 m, with road before and after them simulated but not recorded.
+    EXPECT_DOUBLE_EQ(s.observed_s_end - s.observed_s_begin, 420.0);
+    EXPECT_GE(s.observed_s_begin, 250.0);
+    EXPECT_GE(s.road.length - s.observed_s_end, 100.0);
     EXPECT_DOUBLE_EQ(s.road.curvature, 0.0);
     EXPECT_EQ(s.population, "population_highd.json");
     EXPECT_GE(s.truck_share, 0.15);  // highD's recordings: 15-27 %
@@ -150,6 +153,15 @@ TEST(ScenarioTest, ValidateNamesTheBadField) {
   s = MakeScenario("us101-free");
   s.road.location = "elsewhere";
   EXPECT_THROW(Validate(s), InputError);
+
+  s = MakeScenario("highd-free");
+  s.observed_s_end = s.road.length + 1;  // a view beyond the road
+  try {
+    Validate(s);
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("observed_s_begin"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

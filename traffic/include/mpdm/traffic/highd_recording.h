@@ -7,12 +7,15 @@
 // velocities differ from the positions' differences as the real files' do.
 //
 // What is written, per vehicle and 10 Hz frame f of the generated table with f odd (file frame
-// (f + 1) / 2, time (f - 1) * 0.1 s) and both neighbouring frames recorded:
+// (f + 1) / 2, time (f - 1) * 0.1 s), both neighbouring frames recorded and the centre within
+// the scenario's observed stretch (ScenarioSpec::observed_s_begin/end; the whole road without):
 //   - position: the bounding box's upper-left corner in image axes, driving direction 2 (towards
-//     +x, lanes below the median marking at image y = kMedianMarkingY); x is the road's s;
-//   - velocity: the centre's central difference over frames f - 1 and f + 1 (exact for the
-//     simulation's piecewise-quadratic motion to 0.1 s) plus the tracking error, an AR(1)
-//     sequence per vehicle and axis with the population's velocity_error_* sd and correlation;
+//     +x, lanes below the median marking at image y = kMedianMarkingY); x is s from where the
+//     observed stretch begins;
+//   - velocity: the centre's central difference over frames f - 1 and f + 1 (the simulated
+//     velocity but for the change of acceleration within those 0.2 s) plus the tracking error,
+//     an AR(1) sequence per vehicle and axis with the population's velocity_error_* sd and
+//     correlation;
 //   - acceleration: the central difference of those velocities over the neighbouring file
 //     frames (one-sided at a track's ends), as the release's accelerations are of its velocities;
 //   - laneId: the generator's lane (1 next to the median), not the release's image numbering.
@@ -34,6 +37,8 @@ inline constexpr double kMedianMarkingY = 10.0;  // image y of the generated roa
 // `traffic` as generated for `scenario` (whose road must be straight, main lanes only: InputError
 // otherwise), recorded with `population`'s velocity error drawn from a stream of the scenario's
 // name and `seed`. Deterministic. Vehicles seen on fewer than three file frames are left out.
+// Throws std::invalid_argument for a negative or NaN velocity error or a correlation outside
+// [0, 1).
 HighDTable RecordAsHighD(const GeneratedTraffic& traffic, const ScenarioSpec& scenario,
                          const DriverPopulation& population, std::uint64_t seed);
 

@@ -51,6 +51,13 @@ struct ScenarioSpec {
   // exponential process, the usual model of freeway headways.
   double min_headway_s = 0.8;
   std::optional<BottleneckSpec> bottleneck;
+  // The stretch a recording sees, [observed_s_begin, observed_s_end] (m along the road; both 0:
+  // the whole road). highD's drone sees 420 m of a longer motorway, so traffic enters and leaves
+  // its view already under way: lane changes begun upstream, road ahead beyond the view. The
+  // highD-like scenarios simulate more road on either side and record only that stretch as
+  // highD files (highd_recording.h); the NGSIM-format table and the counters cover the road.
+  double observed_s_begin = 0.0;
+  double observed_s_end = 0.0;
   // The calibrated population file (in traffic/data) fitted to this scenario's kind of traffic.
   std::string population = "population.json";
 };
