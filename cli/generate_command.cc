@@ -140,7 +140,7 @@ int RunGenerate(const ParsedArgs& args) {
   const std::string out_path = args.Get("--out");
   // A highD recording is asked for by its name, and needs a road the release's format can hold.
   const bool as_highd = out_path.ends_with("_tracks.csv");
-  if (as_highd && (scenario.road.curvature != 0 || !scenario.road.extra_lanes.empty())) {
+  if (as_highd && !RecordableAsHighD(scenario)) {
     throw UsageError("--out " + out_path + ": scenario '" + scenario.name +
                      "' has ramps or curves, which a highD recording cannot hold; write it as "
                      "FILE.csv (NGSIM)");

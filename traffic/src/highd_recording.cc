@@ -38,10 +38,14 @@ class Ar1 {
 
 }  // namespace
 
+bool RecordableAsHighD(const ScenarioSpec& scenario) {
+  return scenario.road.curvature == 0.0 && scenario.road.extra_lanes.empty();
+}
+
 HighDTable RecordAsHighD(const GeneratedTraffic& traffic, const ScenarioSpec& scenario,
                          const DriverPopulation& population, std::uint64_t seed) {
   const SyntheticRoadSpec& road = scenario.road;
-  if (road.curvature != 0.0 || !road.extra_lanes.empty()) {
+  if (!RecordableAsHighD(scenario)) {
     throw InputError("scenario '" + scenario.name +
                      "': a highD-format recording needs a straight road of main lanes only");
   }

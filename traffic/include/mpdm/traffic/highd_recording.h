@@ -34,9 +34,12 @@ namespace mpdm {
 
 inline constexpr double kMedianMarkingY = 10.0;  // image y of the generated road's left edge, m
 
-// `traffic` as generated for `scenario` (whose road must be straight, main lanes only: InputError
-// otherwise), recorded with `population`'s velocity error drawn from a stream of the scenario's
-// name and `seed`. Deterministic. Vehicles seen on fewer than three file frames are left out.
+// Whether a release recording can hold `scenario`'s road: straight, main lanes only.
+bool RecordableAsHighD(const ScenarioSpec& scenario);
+
+// `traffic` as generated for `scenario` (RecordableAsHighD, InputError otherwise), recorded
+// with `population`'s velocity error drawn from a stream of the scenario's name and `seed`.
+// Deterministic. Vehicles seen on fewer than three file frames are left out.
 // Throws std::invalid_argument for a negative or NaN velocity error or a correlation outside
 // [0, 1).
 HighDTable RecordAsHighD(const GeneratedTraffic& traffic, const ScenarioSpec& scenario,
